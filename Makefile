@@ -1,0 +1,43 @@
+# bimclimb — every set-up step a fresh machine needs (Python 3.11 + pip) is in here.
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed-stamp
+DEMO   ?= samples/facade_ifc4_mm.ifc
+
+.PHONY: install demo test bench samples schema clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+install: $(STAMP)
+
+## compile the bundled sample façade and print its summary
+demo: $(STAMP)
+	@mkdir -p build
+	$(BIN)/bimclimb compile $(DEMO) -o build/demo.map.json --report build/demo.report.json
+	@echo "map: build/demo.map.json  report: build/demo.report.json"
+
+## the whole test suite (what CI runs)
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+## speed and accuracy benchmarks (slow; not in CI)
+bench: $(STAMP)
+	$(BIN)/python bench/compile.py
+	$(BIN)/python bench/facade.py
+	$(BIN)/python -m pytest -q -m slow
+
+## regenerate the sample models and their ground truth
+samples: $(STAMP)
+	$(BIN)/python samples/generate.py samples
+
+## regenerate the map's JSON Schema from the models
+schema: $(STAMP)
+	$(BIN)/bimclimb schema -o schemas/climbing-map.schema.json
+
+clean:
+	rm -rf build .pytest_cache

@@ -1,0 +1,34 @@
+"""bimclimb: IFC building models to climbing maps for biped wall-climbing robots.
+
+Library entry points::
+
+    from bimclimb import compile_model, read_map
+    result = compile_model("facade.ifc")      # CompileResult(map=ClimbingMap, report=CompileReport)
+    result.map.walls[0].polygon
+"""
+
+from __future__ import annotations
+
+__version__ = "0.1.0"
+
+__all__ = ["compile_model", "read_map", "ClimbingMap", "BimclimbError", "__version__"]
+
+
+def __getattr__(name):  # heavy imports deferred so `bimclimb --help` is instant
+    if name == "compile_model":
+        from .compiler.pipeline import compile_model
+
+        return compile_model
+    if name == "read_map":
+        from .io import read_map
+
+        return read_map
+    if name == "ClimbingMap":
+        from .climbmap import ClimbingMap
+
+        return ClimbingMap
+    if name == "BimclimbError":
+        from .errors import BimclimbError
+
+        return BimclimbError
+    raise AttributeError(name)

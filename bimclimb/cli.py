@@ -1,0 +1,122 @@
+"""Command line: a thin shell over the library.
+
+Exit codes: 0 success; 1 bad input (one line ``bimclimb: error: ...`` on stderr); 2 bad
+usage (click); anything else is a bug and prints a traceback.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import click
+
+from .errors import BimclimbError
+
+
+class _Group(click.Group):
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except BimclimbError as exc:
+            click.echo(f"bimclimb: error: {exc}", err=True)
+            ctx.exit(exc.exit_code)
+
+
+@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="bimclimb")
+def main() -> None:
+    """bimclimb: IFC building models to climbing maps for biped wall-climbing robots."""
+
+
+@main.command("compile")
+@click.argument("model", type=click.Path(path_type=Path, dir_okay=True))
+@click.option("-o", "--output", type=click.Path(path_type=Path, dir_okay=False),
+              help="map file to write (default: MODEL with .map.json beside it)")
+@click.option("--rules", "rules_path", type=click.Path(path_type=Path, dir_okay=False),
+              help="TOML rules file overriding the default classification")
+@click.option("--panels-under", multiple=True, metavar="CLASS",
+              help="also take the IfcPlate parts of this class as panels (e.g. IfcWindow); repeatable")
+@click.option("--walls", "wall_sel", multiple=True, metavar="SELECTOR",
+              help="elements matching this ifcopenshell selector are walls (e.g. IfcWall); repeatable")
+@click.option("--frames", "frame_sel", multiple=True, metavar="SELECTOR", help="... are frames; repeatable")
+@click.option("--envelopes", "env_sel", multiple=True, metavar="SELECTOR", help="... are enveloped obstacles; repeatable")
+@click.option("--ignore", "ignore_sel", multiple=True, metavar="SELECTOR", help="... are left out; repeatable")
+@click.option("--allow-empty", is_flag=True, help="write a map even when no climbable panel is found")
+@click.option("--report", "report_path", type=click.Path(path_type=Path, dir_okay=False),
+              help="write counts, warnings and stage times as JSON")
+@click.option("-q", "--quiet", is_flag=True, help="no summary on stderr")
+def compile_cmd(model, output, rules_path, panels_under, wall_sel, frame_sel, env_sel, ignore_sel,
+                allow_empty, report_path, quiet):
+    """Compile an IFC MODEL into a climbing map (walls, markers, frames)."""
+    from .compiler.pipeline import compile_model
+    from .io import write_atomic, write_map
+    from .rules import Rule, load_rules
+
+    extra = ([Rule(select=s, role="wall") for s in wall_sel] + [Rule(select=s, role="frame") for s in frame_sel]
+             + [Rule(select=s, role="envelope") for s in env_sel] + [Rule(select=s, role="ignore") for s in ignore_sel])
+    rules = load_rules(rules_path, extra=extra)
+    if panels_under:
+        rules = rules.model_copy(update={"panel_containers": list(dict.fromkeys(rules.panel_containers + list(panels_under)))})
+    output = output or default_output(model)
+    t0 = time.perf_counter()  # the report's clock: from opening the file to writing the map
+    progress = _progress_bar() if not quiet and sys.stderr.isatty() else None
+    try:
+        result = compile_model(model, rules, allow_empty=allow_empty, progress=progress, start_time=t0)
+    finally:
+        if progress is not None:
+            progress.close()
+    write_map(output, result.map)
+    report = result.report.model_copy(update={"total_seconds": round(time.perf_counter() - t0, 6)})
+    if report_path:
+        write_atomic(report_path, report.model_dump_json(indent=1) + "\n")
+    if not quiet:
+        click.echo(f"{model} -> {output}", err=True)
+        for line in report.summary_lines():
+            click.echo(line, err=True)
+
+
+def default_output(model: Path) -> Path:
+    name = model.name
+    stem = name[: -len(".ifc")] if name.lower().endswith(".ifc") else name
+    return model.with_name(stem + ".map.json")
+
+
+class _progress_bar:
+    """A progress bar on stderr for the geometry stage, shown past a few hundred elements."""
+
+    THRESHOLD = 300
+
+    def __init__(self):
+        self.bar = None
+
+    def __call__(self, done: int, total: int) -> None:
+        if total < self.THRESHOLD:
+            return
+        if self.bar is None:
+            self.bar = click.progressbar(length=total, label="meshing", file=sys.stderr)
+            self.bar.__enter__()
+        self.bar.update(done - self.bar.pos)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.__exit__(None, None, None)
+
+
+@main.command("schema")
+@click.option("-o", "--output", type=click.Path(path_type=Path, dir_okay=False), help="write here instead of stdout")
+def schema_cmd(output):
+    """Print the climbing map's JSON Schema (generated from the models)."""
+    from .climbmap import json_schema_text
+    from .io import write_atomic
+
+    text = json_schema_text()
+    if output:
+        write_atomic(output, text)
+    else:
+        click.echo(text, nl=False)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

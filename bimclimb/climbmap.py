@@ -1,0 +1,199 @@
+"""The climbing map format: pydantic models, versioned (``schema_version``).
+
+``schemas/climbing-map.schema.json`` is generated from :class:`ClimbingMap` (``make schema``;
+a test fails when it is stale).  Every length is in metres, every transform a 4x4 row-major
+nested list with ``T_a_b`` mapping frame b to frame a (see ``../shared/docs/conventions.md``).
+
+Compatibility: a reader accepts any map of the same major version; a newer minor version may
+carry fields this version does not know, which are dropped with a warning.  A newer major
+version is refused.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import warnings
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from .errors import MapFormatError
+
+SCHEMA_VERSION = "1.0.0"
+_NUMBER_LIST = re.compile(r"\[\s*(-?[0-9][-0-9.eE+,\s]*?)\s*\]")
+
+Vec3 = Annotated[list[float], Field(min_length=3, max_length=3, description="[x, y, z] in metres")]
+Matrix4 = Annotated[
+    list[Annotated[list[float], Field(min_length=4, max_length=4)]],
+    Field(min_length=4, max_length=4, description="4x4 homogeneous transform, row-major"),
+]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class MapConversion(_Model):
+    """``IfcMapConversion`` of the model, recorded as it is and never applied."""
+
+    eastings: float
+    northings: float
+    orthogonal_height: float
+    x_axis_abscissa: float | None = None
+    x_axis_ordinate: float | None = None
+    scale: float | None = None
+    target_crs: str | None = Field(None, description="name of the IfcProjectedCRS")
+
+
+class Source(_Model):
+    """Where the map came from."""
+
+    file: str = Field(description="the IFC file's name (no directories, so maps compare across machines)")
+    sha256: str
+    schema_: str = Field(alias="schema", description="IFC schema identifier, e.g. IFC4")
+    application: str | None = Field(None, description="authoring application from the file header / IfcApplication")
+    length_unit_scale: float = Field(description="file length unit x scale = metres")
+    map_conversion: MapConversion | None = None
+    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
+
+
+class Wall(_Model):
+    """A climbable wall ω (eq. 4): a convex polygon and the normal of its climbable side."""
+
+    id: int = Field(description="index in `walls`")
+    guid: str = Field(description="GlobalId of the panel (or curtain wall) it comes from")
+    part: int = Field(0, description="convex part of the panel's face (a concave face is split)")
+    name: str | None = None
+    ifc_class: str
+    curtain_wall: str | None = Field(None, description="GlobalId of the curtain wall (or window) the panel belongs to")
+    storey: str | None = Field(None, description="name of the building storey")
+    polygon: list[Vec3] = Field(min_length=3, description="vertices, counter-clockwise about `normal`")
+    normal: Vec3 = Field(description="unit normal of the climbable side")
+    area: float = Field(description="m^2")
+    thickness: float | None = Field(None, description="distance between the panel's two large faces (m)")
+    side: Literal["marker", "exterior"] = Field(description="why this face: it carries a marker, or it faces away from the building")
+    marker_ids: list[int] = Field(default_factory=list, description="ids of the markers on this wall")
+
+
+class Marker(_Model):
+    """An ArUco marker α (eq. 5)."""
+
+    id: int = Field(ge=0, description="ArUco id, unique within its dictionary")
+    dictionary: str = Field(description="OpenCV predefined dictionary name, e.g. DICT_4X4_50")
+    size: float = Field(gt=0, description="side of the black square (m)")
+    wall_id: int = Field(description="id of the host wall")
+    guid: str
+    name: str | None = None
+    ifc_class: str
+    storey: str | None = None
+    corners: list[Vec3] = Field(min_length=4, max_length=4, description="TL, TR, BR, BL of the visible face, world (m)")
+    T_world_marker: Matrix4
+    fit_residual: float = Field(description="RMS distance (m) of the corners from the fitted square (eq. 8-13)")
+
+
+class Frame(_Model):
+    """A frame or enveloped obstacle ς (eq. 6): the cylinder {p0, p1, radius}."""
+
+    id: int
+    guid: str
+    name: str | None = None
+    ifc_class: str
+    kind: Literal["frame", "envelope"]
+    storey: str | None = None
+    p0: Vec3
+    p1: Vec3
+    radius: float = Field(ge=0)
+    exact: bool = Field(description="the element is a straight prism and the cylinder is its exact minimum")
+
+
+class ClimbingMap(_Model):
+    """The environment map M = {ω, α, ς} (seed 000, eq. 3)."""
+
+    schema_version: str = Field(SCHEMA_VERSION, pattern=r"^\d+\.\d+\.\d+$")
+    units: Literal["m"] = "m"
+    frame: Literal["world"] = Field("world", description="every coordinate is in the IFC project frame, Z up")
+    source: Source
+    walls: list[Wall]
+    markers: list[Marker]
+    frames: list[Frame]
+
+    def to_json(self) -> str:
+        """Deterministic JSON text (same map, same bytes); lists of numbers on one line."""
+        text = json.dumps(self.model_dump(mode="json", by_alias=True), indent=1, ensure_ascii=False)
+        return _NUMBER_LIST.sub(lambda m: "[" + ", ".join(x.strip() for x in m.group(1).split(",")) + "]", text) + "\n"
+
+
+def json_schema() -> dict[str, Any]:
+    schema = ClimbingMap.model_json_schema(by_alias=True)
+    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    schema["$id"] = f"https://bimclimb.dev/schemas/climbing-map-{SCHEMA_VERSION}.schema.json"
+    return schema
+
+
+def json_schema_text() -> str:
+    return json.dumps(json_schema(), indent=2, sort_keys=True) + "\n"
+
+
+def parse_version(text: str) -> tuple[int, int, int]:
+    parts = text.split(".")
+    if len(parts) != 3 or not all(p.isdigit() for p in parts):
+        raise MapFormatError(f"schema_version {text!r} is not MAJOR.MINOR.PATCH")
+    return int(parts[0]), int(parts[1]), int(parts[2])
+
+
+def load_map_data(data: Any, origin: str = "<map>") -> ClimbingMap:
+    """Validate parsed JSON as a map; errors name ``origin`` and the field path at fault."""
+    if not isinstance(data, dict):
+        raise MapFormatError(f"{origin}: not a climbing map (top level is not an object)")
+    version = data.get("schema_version")
+    if not isinstance(version, str):
+        raise MapFormatError(f"{origin}: schema_version missing")
+    major, minor, _ = parse_version(version)
+    own_major, own_minor, _ = parse_version(SCHEMA_VERSION)
+    if major != own_major:
+        raise MapFormatError(
+            f"{origin}: map schema_version {version} is not readable by this bimclimb "
+            f"(reads {own_major}.x); {'upgrade bimclimb' if major > own_major else 'recompile the map'}"
+        )
+    if minor > own_minor:
+        data = _drop_unknown(data, ClimbingMap)
+        warnings.warn(f"{origin}: map schema_version {version} is newer than {SCHEMA_VERSION}; unknown fields ignored")
+    try:
+        return ClimbingMap.model_validate(data)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        path = ".".join(str(p) for p in err["loc"])
+        raise MapFormatError(f"{origin}: {path}: {err['msg']}") from None
+
+
+def _drop_unknown(data: Any, model: type[BaseModel]) -> Any:
+    if not isinstance(data, dict):
+        return data
+    out = {}
+    for key, value in data.items():
+        field = model.model_fields.get(key) or next(
+            (f for f in model.model_fields.values() if f.alias == key), None
+        )
+        if field is None:
+            continue
+        ann = field.annotation
+        sub = _submodel(ann)
+        if sub is not None and isinstance(value, list):
+            value = [_drop_unknown(v, sub) for v in value]
+        elif sub is not None:
+            value = _drop_unknown(value, sub)
+        out[key] = value
+    return out
+
+
+def _submodel(ann: Any) -> type[BaseModel] | None:
+    import typing
+
+    if isinstance(ann, type) and issubclass(ann, BaseModel):
+        return ann
+    for arg in typing.get_args(ann):
+        found = _submodel(arg)
+        if found is not None:
+            return found
+    return None

@@ -1,0 +1,284 @@
+"""Stage 2, classify (Algorithm 1's FILTERCOMPONENT): panels, markers, frames, envelopes.
+
+Classification goes by class, predefined type, aggregation and properties, never by name.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import ifcopenshell
+import ifcopenshell.util.element as uel
+
+from ..errors import ModelError, RulesError
+from ..markers_dict import dictionary_size
+from ..rules import NEVER, Rules
+from .load import LoadedModel
+
+
+CONTEXT_SAMPLES = 256
+
+
+@dataclass(frozen=True)
+class ElementInfo:
+    """An element selected for the map, independent of ifcopenshell objects."""
+
+    step_id: int
+    guid: str
+    ifc_class: str
+    name: str | None
+    storey: str | None
+    container: str | None = None  # GlobalId of the curtain wall / window it is part of
+
+
+@dataclass(frozen=True)
+class MarkerSpec:
+    info: ElementInfo
+    marker_id: int
+    dictionary: str
+    size: float | None  # metres, from the Size property
+    pset: str
+
+
+@dataclass(frozen=True)
+class Issue:
+    """A warning or a skipped element, keyed by GlobalId."""
+
+    guid: str | None
+    ifc_class: str | None
+    message: str
+    code: str
+
+
+@dataclass(frozen=True)
+class Classification:
+    panels: tuple[ElementInfo, ...]
+    body_walls: tuple[ElementInfo, ...]
+    markers: tuple[MarkerSpec, ...]
+    frames: tuple[ElementInfo, ...]
+    envelopes: tuple[ElementInfo, ...]
+    ignored: dict[str, int] = field(default_factory=dict)  # class -> count
+    issues: tuple[Issue, ...] = ()
+    #: step ids of unselected building elements (walls, slabs, spaces...), evenly sampled:
+    #: their placements tell which side of a panel the building is on.
+    context: tuple[int, ...] = ()
+
+    @property
+    def selected(self) -> tuple[ElementInfo, ...]:
+        return self.panels + self.body_walls + tuple(m.info for m in self.markers) + self.frames + self.envelopes
+
+
+def classify(model: LoadedModel, rules: Rules) -> Classification:
+    """Sort the model's elements into the map's roles (pure: reads ``model.file`` only)."""
+    f = model.file
+    issues: list[Issue] = []
+    storeys = _StoreyLookup(f)
+
+    markers = _find_markers(model, rules, storeys, issues)
+    marker_ids = {m.info.step_id for m in markers}
+
+    role: dict[int, str] = {}
+    container_of: dict[int, str] = {}
+
+    def assign(el, r: str, container: str | None = None) -> None:
+        if el.id() in marker_ids or el.is_a() in NEVER or any(el.is_a(c) for c in NEVER):
+            return
+        role[el.id()] = r
+        if container:
+            container_of[el.id()] = container
+
+    for cls in rules.frame_classes:
+        for el in _by_type(f, cls):
+            assign(el, "frame")
+    for cls in rules.envelope_classes:
+        for el in _by_type(f, cls):
+            assign(el, "envelope")
+    for el in _by_type(f, "IfcPlate"):
+        ptype = uel.get_predefined_type(el)
+        if ptype and ptype in rules.panel_predefined_types:
+            assign(el, "wall", _container_guid(el))
+    for cls in rules.panel_containers:
+        for host in _by_type(f, cls):
+            parts = [p for p in uel.get_decomposition(host) if p.is_a("IfcElement")]
+            if not parts:
+                if rules.body_walls and host.Representation is not None and _has_body(host):
+                    assign(host, "body_wall")
+                continue
+            for part in parts:
+                if part.is_a("IfcPlate"):
+                    assign(part, "wall", host.GlobalId)
+                elif part.id() not in role or role[part.id()] == "envelope":
+                    assign(part, "frame", host.GlobalId)
+    for r in rules.rule:
+        try:
+            import ifcopenshell.util.selector as sel
+
+            chosen = sel.filter_elements(f, r.select)
+        except Exception as exc:
+            raise RulesError(f"rule select={r.select!r}: invalid selector ({exc})") from None
+        for el in chosen:
+            if not el.is_a("IfcElement"):
+                continue
+            if r.role == "ignore":
+                role.pop(el.id(), None)
+            else:
+                assign(el, r.role, _container_guid(el))
+
+    groups: dict[str, list[ElementInfo]] = {"wall": [], "body_wall": [], "frame": [], "envelope": []}
+    for step_id, r in role.items():
+        el = f.by_id(step_id)
+        if el.Representation is None:
+            issues.append(Issue(el.GlobalId, el.is_a(), "no geometry (no Representation)", "no-geometry"))
+            continue
+        groups[r].append(_info(el, storeys, container_of.get(step_id)))
+    for g in groups.values():
+        g.sort(key=lambda i: i.guid)
+
+    selected = set(role) | marker_ids
+    ignored: dict[str, int] = {}
+    context: list[int] = []
+    for el in f.by_type("IfcElement"):
+        if el.id() not in selected:
+            ignored[el.is_a()] = ignored.get(el.is_a(), 0) + 1
+            if not el.is_a("IfcFeatureElement") and el.ObjectPlacement is not None and uel.get_aggregate(el) is None:
+                context.append(el.id())
+    context += [s.id() for s in f.by_type("IfcSpace") if s.ObjectPlacement is not None]
+    step = max(1, len(context) // CONTEXT_SAMPLES)
+    context = sorted(context)[::step][:CONTEXT_SAMPLES]
+
+    return Classification(
+        panels=tuple(groups["wall"]),
+        body_walls=tuple(groups["body_wall"]),
+        markers=tuple(sorted(markers, key=lambda m: m.info.guid)),
+        frames=tuple(groups["frame"]),
+        envelopes=tuple(groups["envelope"]),
+        ignored=dict(sorted(ignored.items())),
+        issues=tuple(issues),
+        context=tuple(context),
+    )
+
+
+def _by_type(f: ifcopenshell.file, cls: str):
+    try:
+        return f.by_type(cls)
+    except RuntimeError:
+        raise RulesError(f"{cls!r} is not an entity of schema {f.schema}") from None
+
+
+def _has_body(el) -> bool:
+    for rep in el.Representation.Representations:
+        if rep.RepresentationIdentifier in ("Body", None, "") and rep.Items:
+            return True
+    return False
+
+
+def _container_guid(el) -> str | None:
+    agg = uel.get_aggregate(el)
+    return agg.GlobalId if agg is not None and agg.is_a("IfcElement") else None
+
+
+class _StoreyLookup:
+    """Storey name of an element, through its aggregate when it is a part (curtain-wall
+    parts are never contained in a storey directly)."""
+
+    def __init__(self, f: ifcopenshell.file):
+        self.f = f
+        self.cache: dict[int, str | None] = {}
+
+    def __call__(self, el) -> str | None:
+        key = el.id()
+        if key in self.cache:
+            return self.cache[key]
+        value = None
+        node = el
+        for _ in range(16):
+            container = uel.get_container(node)
+            if container is not None:
+                value = container.Name if container.is_a("IfcBuildingStorey") else value
+                if value is None:
+                    st = uel.get_container(node, ifc_class="IfcBuildingStorey")
+                    value = st.Name if st is not None else None
+                break
+            agg = uel.get_aggregate(node)
+            if agg is None or not agg.is_a("IfcElement"):
+                break
+            node = agg
+        self.cache[key] = value
+        return value
+
+
+def _info(el, storeys: _StoreyLookup, container: str | None) -> ElementInfo:
+    return ElementInfo(
+        step_id=el.id(),
+        guid=el.GlobalId,
+        ifc_class=el.is_a(),
+        name=el.Name,
+        storey=storeys(el),
+        container=container,
+    )
+
+
+def _find_markers(model: LoadedModel, rules: Rules, storeys: _StoreyLookup, issues: list[Issue]) -> list[MarkerSpec]:
+    """Elements carrying the marker property in any property set (found from the property
+    side, so the cost does not grow with the number of elements)."""
+    f = model.file
+    prop_name = rules.marker_property
+    found: dict[int, MarkerSpec] = {}
+    for prop in f.by_type("IfcPropertySingleValue"):
+        if prop.Name != prop_name:
+            continue
+        for pset in f.get_inverse(prop):
+            if not pset.is_a("IfcPropertySet"):
+                continue
+            for rel in f.get_inverse(pset):
+                if not rel.is_a("IfcRelDefinesByProperties"):
+                    continue
+                objs = rel.RelatedObjects
+                for el in objs:
+                    if not el.is_a("IfcElement") or el.id() in found:
+                        continue
+                    found[el.id()] = _marker_spec(model, rules, el, pset, prop, storeys)
+    return list(found.values())
+
+
+def _marker_spec(model: LoadedModel, rules: Rules, el, pset, prop, storeys: _StoreyLookup) -> MarkerSpec:
+    raw = prop.NominalValue.wrappedValue if prop.NominalValue is not None else None
+    try:
+        if isinstance(raw, float) and not raw.is_integer():
+            raise ValueError
+        marker_id = int(str(raw).strip()) if not isinstance(raw, (int, float)) else int(raw)
+    except (TypeError, ValueError):
+        raise ModelError(f"marker {el.GlobalId} ({el.is_a()}): {rules.marker_property} {raw!r} is not an integer") from None
+    values = {p.Name: p for p in pset.HasProperties if p.is_a("IfcPropertySingleValue")}
+    psets = None
+
+    def lookup(name: str):
+        nonlocal psets
+        if name in values and values[name].NominalValue is not None:
+            return values[name].NominalValue.wrappedValue
+        if psets is None:
+            psets = uel.get_psets(el)
+        for props in psets.values():
+            if name in props and props[name] is not None:
+                return props[name]
+        return None
+
+    dictionary = lookup("Dictionary")
+    dictionary = str(dictionary).strip() if dictionary not in (None, "") else rules.default_dictionary
+    size_raw = lookup("Size")
+    size = None
+    if size_raw is not None:
+        try:
+            size = float(size_raw) * model.unit_scale
+        except (TypeError, ValueError):
+            raise ModelError(f"marker {el.GlobalId}: Size {size_raw!r} is not a number") from None
+    n = dictionary_size(dictionary)
+    if n is None:
+        from ..markers_dict import DICTIONARIES
+
+        raise ModelError(
+            f"marker {el.GlobalId}: unknown dictionary {dictionary!r} (valid: {', '.join(DICTIONARIES)})"
+        )
+    if marker_id < 0 or marker_id >= n:
+        raise ModelError(f"marker {el.GlobalId}: id {marker_id} outside {dictionary} (ids 0..{n - 1})")
+    return MarkerSpec(_info(el, storeys, None), marker_id, dictionary, size, pset.Name)

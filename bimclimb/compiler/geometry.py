@@ -1,0 +1,147 @@
+"""Stage 3, geometry: the shapes of the selected elements only, in world coordinates.
+
+Two paths give the same shapes:
+
+- :mod:`.extrusions`: right extrusions of simple profiles read from their IFC parameters
+  (:class:`~.extrusions.Prism`, exact, no meshing);
+- everything else through one ``ifcopenshell.geom.iterator`` over exactly those elements,
+  one thread, the fastest kernel (``hybrid-cgal-simple-opencascade``: same vertices as
+  OpenCASCADE to 1e-13 m on extrusions, about 9x faster here).  Shapes are meshed in local
+  coordinates (``use-world-coords`` False) so parts sharing a representation (Revit maps
+  every panel of a type onto one) are meshed once; each keeps its placement matrix, and the
+  later stages cache their per-shape analysis on ``key``.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import ifcopenshell
+import ifcopenshell.geom
+import numpy as np
+
+from .classify import ElementInfo, Issue
+from .extrusions import PlacementResolver, Prism, read_prisms
+
+KERNEL = "hybrid-cgal-simple-opencascade"
+
+
+@dataclass(frozen=True)
+class Mesh:
+    """``local: (n, 3)`` vertices (m) in the frame ``matrix: (4, 4)`` (T_world_local),
+    ``faces: (m, 3)`` int; ``placement`` is the element's object placement (T_world_element);
+    ``key`` identifies the local geometry (equal keys, equal local meshes)."""
+
+    key: str
+    local: np.ndarray
+    faces: np.ndarray
+    matrix: np.ndarray
+    placement: np.ndarray
+
+    @property
+    def vertices(self) -> np.ndarray:
+        """World vertices ``(n, 3)``."""
+        return self.local @ self.matrix[:3, :3].T + self.matrix[:3, 3]
+
+
+Shape = Mesh | Prism
+
+
+def settings() -> ifcopenshell.geom.settings:
+    s = ifcopenshell.geom.settings()
+    s.set("use-world-coords", False)
+    s.set("weld-vertices", True)
+    s.set("no-normals", True)
+    return s
+
+
+def element_shapes(
+    model_file: ifcopenshell.file,
+    elements: Sequence[ElementInfo],
+    unit_scale: float,
+    progress: Callable[[int], None] | None = None,
+    fast_path: bool = True,
+) -> tuple[dict[str, Shape], list[Issue]]:
+    """Shapes of ``elements`` keyed by GlobalId, and an issue for each one that has none."""
+    shapes: dict[str, Shape] = dict(read_prisms(model_file, elements, unit_scale)) if fast_path else {}
+    if progress is not None and shapes:
+        progress(len(shapes))
+    rest = [e for e in elements if e.guid not in shapes]
+    offset = len(shapes)
+    meshes, issues = mesh_elements(
+        model_file, rest, unit_scale, None if progress is None else (lambda n: progress(offset + n))
+    )
+    shapes.update(meshes)
+    return shapes, issues
+
+
+def mesh_elements(
+    model_file: ifcopenshell.file,
+    elements: Sequence[ElementInfo],
+    unit_scale: float = 1.0,
+    progress: Callable[[int], None] | None = None,
+) -> tuple[dict[str, Mesh], list[Issue]]:
+    """Kernel meshes of ``elements`` keyed by GlobalId, and an issue for each that has none."""
+    meshes: dict[str, Mesh] = {}
+    issues: list[Issue] = []
+    if not elements:
+        return meshes, issues
+    products = [model_file.by_id(e.step_id) for e in elements]
+    by_guid = {p.GlobalId: p for p in products}
+    placements = PlacementResolver(unit_scale)
+    cache: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    log_before = ifcopenshell.get_log() if hasattr(ifcopenshell, "get_log") else ""
+    it = ifcopenshell.geom.iterator(settings(), model_file, 1, include=products, geometry_library=KERNEL)
+    done = 0
+    if it.initialize():
+        while True:
+            shape = it.get()
+            geom = shape.geometry
+            key = str(geom.id)
+            if key not in cache:
+                v = np.frombuffer(geom.verts_buffer, dtype=np.float64).reshape(-1, 3).copy()
+                fc = np.frombuffer(geom.faces_buffer, dtype=np.int32).reshape(-1, 3).astype(np.int64)
+                cache[key] = (v, fc)
+            v, fc = cache[key]
+            m = np.array(shape.transformation.matrix, dtype=np.float64).reshape(4, 4).T
+            if v.shape[0] and fc.shape[0]:
+                try:
+                    placement = placements(by_guid[shape.guid].ObjectPlacement)
+                except Exception:
+                    placement = m
+                meshes[shape.guid] = Mesh(key, v, fc, m, placement)
+            done += 1
+            if progress is not None:
+                progress(done)
+            if not it.next():
+                break
+    log = ifcopenshell.get_log() if hasattr(ifcopenshell, "get_log") else ""
+    if log.startswith(log_before):
+        log = log[len(log_before):]
+    for e in elements:
+        if e.guid not in meshes:
+            reason = _log_reason(log, e) or "the geometry kernel produced no shape"
+            issues.append(Issue(e.guid, e.ifc_class, f"geometry failed: {reason}", "geometry-failed"))
+    return meshes, issues
+
+
+def _log_reason(log: str, e: ElementInfo) -> str | None:
+    for line in log.splitlines():
+        if e.guid in line or re.search(rf"#{e.step_id}\b", line):
+            text = line.strip()
+            return text[:200]
+    return None
+
+
+def placement_origins(model_file: ifcopenshell.file, step_ids: Sequence[int], unit_scale: float) -> np.ndarray:
+    """World origins ``(k, 3)`` (m) of the object placements of ``step_ids``."""
+    placements = PlacementResolver(unit_scale)
+    out = []
+    for sid in step_ids:
+        try:
+            out.append(placements(model_file.by_id(sid).ObjectPlacement)[:3, 3])
+        except Exception:
+            continue
+    return np.array(out).reshape(-1, 3)

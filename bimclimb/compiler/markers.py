@@ -1,0 +1,185 @@
+"""Stage 6, markers (EXTRACTMARKER): corners, T_world_marker (eq. 8-13), host wall.
+
+A marker is a thin square solid on a panel face.  Its visible face is the one away from the
+panel; its four vertices are the corners, ordered TL, TR, BR, BL with +x of the marker frame
+{A} along the element placement's X axis projected onto the face, z the face's outward
+normal and y = z x x.  ``T_world_marker`` is fitted by SVD to the {A} corners
+(±s/2, ±s/2, 0), and its RMS residual kept.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+
+from ..errors import ModelError
+from ..kernels.polygon import plane_basis
+from ..kernels.se3 import fit_rigid
+from ..kernels.tolerances import TOL
+from .classify import Issue, MarkerSpec
+from .geometry import Shape
+from .walls import LargeFaceFinder, PanelFaces
+
+
+@dataclass(frozen=True)
+class MarkerOut:
+    spec: MarkerSpec
+    size: float
+    corners: np.ndarray  # (4, 3) TL, TR, BR, BL
+    T_world_marker: np.ndarray  # (4, 4)
+    residual: float
+    panel_index: int
+    face_index: int
+
+
+def marker_frame_corners(size: float) -> np.ndarray:
+    """Corners ``(4, 3)`` of a marker of side ``size`` in its own frame {A}: TL, TR, BR, BL."""
+    h = size / 2.0
+    return np.array([[-h, h, 0.0], [h, h, 0.0], [h, -h, 0.0], [-h, -h, 0.0]])
+
+
+def _marker_quads(spec: MarkerSpec, shape: Shape, finder: LargeFaceFinder):
+    """The marker solid's two large faces: [(quad (4, 3), normal, offset)] x 2, world."""
+    guid = spec.info.guid
+    large, reason = finder(shape)
+    if large is None:
+        raise ModelError(f"marker {guid}: geometry is not a thin square solid ({reason})")
+    out = []
+    for f in large.faces:
+        if len(f.polygons) != 1 or f.polygons[0][1] or f.polygons[0][0].shape[0] != 4:
+            n = f.polygons[0][0].shape[0] if f.polygons else 0
+            raise ModelError(f"marker {guid}: geometry is not a square (its face has {n} corners)")
+        out.append((f.polygons[0][0], f.normal, f.offset))
+    return out
+
+
+def _square_size(guid: str, quad: np.ndarray) -> float:
+    sides = np.linalg.norm(np.roll(quad, -1, axis=0) - quad, axis=1)
+    diag = np.linalg.norm(quad[2] - quad[0]), np.linalg.norm(quad[3] - quad[1])
+    s = float(sides.mean())
+    if np.abs(sides - s).max() > TOL.marker_square or abs(diag[0] - diag[1]) > TOL.marker_square * 1.5:
+        raise ModelError(
+            f"marker {guid}: geometry is not a square (sides {', '.join(f'{x * 1000:.2f}' for x in sides)} mm)"
+        )
+    return s
+
+
+class _FaceIndex:
+    """Lookup of panel faces near a point (cKDTree over face centroids)."""
+
+    def __init__(self, panels: list[PanelFaces]):
+        from scipy.spatial import cKDTree
+
+        self.entries = [(pi, fi, f) for pi, p in enumerate(panels) for fi, f in enumerate(p.faces)]
+        if self.entries:
+            cents = np.array([f.centroid for _, _, f in self.entries])
+            self.radius = max(
+                float(np.linalg.norm(np.vstack([o for o, _ in f.polygons]) - f.centroid, axis=1).max())
+                for _, _, f in self.entries
+            )
+            self.tree = cKDTree(cents)
+
+    def near(self, point: np.ndarray):
+        if not self.entries:
+            return []
+        return [self.entries[i] for i in sorted(self.tree.query_ball_point(point, self.radius + 0.01))]
+
+
+def _inside(face, point: np.ndarray, margin: float) -> bool:
+    basis = plane_basis(face.normal)
+    o = face.centroid
+    p2 = shapely.Point((point - o) @ basis.T)
+    for outer, holes in face.polygons:
+        poly = shapely.Polygon((outer - o) @ basis.T, [(h - o) @ basis.T for h in holes])
+        if poly.buffer(margin).contains(p2):
+            return True
+    return False
+
+
+def extract_markers(
+    markers: tuple[MarkerSpec, ...],
+    shapes: dict[str, Shape],
+    panels: list[PanelFaces],
+    finder: LargeFaceFinder | None = None,
+) -> tuple[list[MarkerOut], list[Issue]]:
+    """Solve every marker; :class:`ModelError` for a marker on no panel, a non-square
+    marker, or two markers with one id in one dictionary."""
+    issues: list[Issue] = []
+    out: list[MarkerOut] = []
+    finder = finder or LargeFaceFinder()
+    index = _FaceIndex(panels)
+    for spec in markers:
+        guid = spec.info.guid
+        shape = shapes.get(guid)
+        if shape is None:
+            continue
+        (qa, na, oa), (qb, nb, ob) = _marker_quads(spec, shape, finder)
+        centre = np.vstack([qa, qb]).mean(axis=0)
+        host = None
+        for pi, fi, face in index.near(centre):
+            if abs(face.normal @ na) < 1.0 - 1e-4:
+                continue
+            # the marker's visible face has the panel face's normal; its back face lies on it
+            vis, back = ((qa, oa), (qb, ob)) if face.normal @ na > 0 else ((qb, ob), (qa, oa))
+            back_d = float(face.normal @ back[0].mean(axis=0) - face.offset)
+            vis_d = float(face.normal @ vis[0].mean(axis=0) - face.offset)
+            if not (-1e-4 <= back_d <= TOL.marker_plane and vis_d > back_d):
+                continue
+            if not _inside(face, centre, TOL.marker_margin):
+                continue
+            host = (pi, fi, face, vis[0])
+            break
+        if host is None:
+            raise ModelError(f"marker {guid} (id {spec.marker_id}): lies on no climbable panel face")
+        pi, fi, face, quad = host
+        size = _square_size(guid, quad)
+        if spec.size is not None and abs(spec.size - size) > TOL.marker_size:
+            issues.append(Issue(guid, spec.info.ifc_class,
+                                f"Size property {spec.size * 1000:.2f} mm differs from the geometry's "
+                                f"{size * 1000:.2f} mm; using the geometry", "marker-size"))
+        corners = _order_corners(quad, face.normal, shape.placement[:3, 0])
+        T, residual = fit_rigid(marker_frame_corners(size), corners)
+        out.append(MarkerOut(spec, size, corners, T, residual, pi, fi))
+    _check_unique(out)
+    return out, issues
+
+
+def _order_corners(quad: np.ndarray, normal: np.ndarray, x_axis: np.ndarray) -> np.ndarray:
+    """TL, TR, BR, BL of ``quad: (4, 3)`` given the face's outward ``normal`` and the
+    placement's X axis (the marker image's right).  The edge direction nearest the
+    projected X axis is taken as +x, so a placement a few degrees off still gives the order
+    an installer expects."""
+    z = normal / np.linalg.norm(normal)
+    x = x_axis - (x_axis @ z) * z
+    if np.linalg.norm(x) < 1e-9:
+        x = quad[1] - quad[0]
+        x = x - (x @ z) * z
+    x /= np.linalg.norm(x)
+    # snap to the nearest edge direction
+    edges = [quad[(i + 1) % 4] - quad[i] for i in range(4)]
+    dirs = [e / np.linalg.norm(e) for e in edges]
+    x = max(dirs, key=lambda d: d @ x)
+    y = np.cross(z, x)
+    c = quad.mean(axis=0)
+    rel = quad - c
+    u, v = rel @ x, rel @ y
+    order = [
+        int(np.argmax(-u + v)),  # TL
+        int(np.argmax(u + v)),  # TR
+        int(np.argmax(u - v)),  # BR
+        int(np.argmax(-u - v)),  # BL
+    ]
+    return quad[order]
+
+
+def _check_unique(markers: list[MarkerOut]) -> None:
+    seen: dict[tuple[str, int], str] = {}
+    for m in sorted(markers, key=lambda m: m.spec.info.guid):
+        key = (m.spec.dictionary, m.spec.marker_id)
+        if key in seen:
+            raise ModelError(
+                f"markers {seen[key]} and {m.spec.info.guid} share id {m.spec.marker_id} in {m.spec.dictionary}"
+            )
+        seen[key] = m.spec.info.guid

@@ -1,0 +1,136 @@
+"""The whole compiler: ``compile_model(path) -> CompileResult`` (map + report), no disk
+writes (see :mod:`bimclimb.io` for those)."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..climbmap import ClimbingMap
+from ..errors import ModelError
+from ..report import CompileReport, Warning_
+from ..rules import Rules
+from .assemble import assemble
+from .classify import Issue, classify
+from .frames import extract_frames
+from .geometry import element_shapes, placement_origins
+from .load import load_model
+from .markers import extract_markers
+from .walls import LargeFaceFinder, choose_walls, extract_panel_faces
+
+
+@dataclass
+class _Clock:
+    stages: dict[str, float] = field(default_factory=dict)
+    last: float = field(default_factory=time.perf_counter)
+
+    def lap(self, name: str) -> None:
+        now = time.perf_counter()
+        self.stages[name] = self.stages.get(name, 0.0) + now - self.last
+        self.last = now
+
+
+@dataclass(frozen=True)
+class CompileResult:
+    map: ClimbingMap
+    report: CompileReport
+
+
+def compile_model(
+    path: str | Path,
+    rules: Rules | None = None,
+    allow_empty: bool = False,
+    progress: Callable[[int, int], None] | None = None,
+    start_time: float | None = None,
+    fast_path: bool = True,
+) -> CompileResult:
+    """Compile the IFC file at ``path`` into a climbing map.
+
+    Raises :class:`~bimclimb.errors.BimclimbError` subclasses on bad input; elements whose
+    geometry fails are skipped and listed in ``report.warnings``.  ``fast_path=False``
+    meshes every element with the geometry kernel (slower; the same map).
+    """
+    rules = rules or Rules()
+    t0 = start_time if start_time is not None else time.perf_counter()
+    clock = _Clock(last=t0)
+    model = load_model(path)
+    clock.lap("load")
+    cls = classify(model, rules)
+    clock.lap("classify")
+    issues: list[Issue] = list(cls.issues)
+    if not cls.panels and not cls.body_walls and not allow_empty:
+        raise ModelError(
+            f"{Path(path)}: no climbable panel (no IfcPlate in an IfcCurtainWall, no CURTAIN_PANEL plate; "
+            "--rules or --panels-under/--walls select others); pass --allow-empty to write a map without walls"
+        )
+    selected = cls.selected
+    total = len(selected)
+    meshes, geo_issues = element_shapes(
+        model.file, selected, model.unit_scale, None if progress is None else (lambda n: progress(n, total)),
+        fast_path=fast_path,
+    )
+    issues += geo_issues
+    clock.lap("geometry")
+    finder = LargeFaceFinder()
+    panel_faces, wall_issues = extract_panel_faces(cls.panels + cls.body_walls, meshes, finder)
+    issues += wall_issues
+    clock.lap("walls")
+    markers, marker_issues = extract_markers(cls.markers, meshes, panel_faces, finder)
+    issues += marker_issues
+    clock.lap("markers")
+    frames, frame_issues = extract_frames(cls.frames, "frame", meshes)
+    envelopes, env_issues = extract_frames(cls.envelopes, "envelope", meshes)
+    issues += frame_issues + env_issues
+    clock.lap("frames")
+    centre = _building_centre(meshes, placement_origins(model.file, cls.context, model.unit_scale))
+    faces_with_markers: dict[int, set[int]] = {}
+    for m in markers:
+        faces_with_markers.setdefault(m.panel_index, set()).add(m.face_index)
+    walls, choose_issues = choose_walls(panel_faces, faces_with_markers, centre)
+    issues += choose_issues
+    clock.lap("walls")
+    if not walls and not allow_empty:
+        why = "no climbable panel"
+        skipped = [i for i in issues if i.code in ("not-thin-solid", "geometry-failed")]
+        if skipped:
+            why += f" ({len(skipped)} panel(s) skipped, e.g. {skipped[0].guid}: {skipped[0].message})"
+        raise ModelError(f"{Path(path)}: {why}; pass --allow-empty to write a map without walls")
+    climbing_map = assemble(model.source, walls, markers, frames + envelopes)
+    clock.lap("assemble")
+    counts = {
+        "walls": len(climbing_map.walls),
+        "panels": len({w.guid for w in climbing_map.walls}),
+        "markers": len(climbing_map.markers),
+        "frames": sum(1 for f in climbing_map.frames if f.kind == "frame"),
+        "envelopes": sum(1 for f in climbing_map.frames if f.kind == "envelope"),
+        "selected": total,
+        "skipped": len({i.guid for i in issues if i.code in ("geometry-failed", "not-thin-solid", "no-geometry", "cylinder-failed")}),
+        "ignored": sum(cls.ignored.values()),
+    }
+    report = CompileReport(
+        file=str(path),
+        counts=counts,
+        ignored_by_class=cls.ignored,
+        warnings=[Warning_(guid=i.guid, ifc_class=i.ifc_class, code=i.code, message=i.message) for i in issues],
+        stages={k: round(v, 6) for k, v in clock.stages.items()},
+        total_seconds=0.0,
+    )
+    return CompileResult(climbing_map, report)
+
+
+def _building_centre(meshes, context: np.ndarray) -> np.ndarray:
+    """Mean of the bounding-box centres of every meshed element and of the placement origins
+    of a sample of the other building elements (walls, slabs, spaces): the side of a panel
+    facing away from it is its exterior."""
+    centres = []
+    for shape in meshes.values():
+        v = shape.vertices
+        centres.append(0.5 * (v.min(axis=0) + v.max(axis=0)))
+    centres.extend(context)
+    if not centres:
+        return np.zeros(3)
+    return np.mean(np.array(centres), axis=0)

@@ -1,0 +1,215 @@
+"""Stage 4, walls (EXTRACTWALL): a panel's two large faces, then its climbable face.
+
+Faces come from the panel's geometry, not from its extrusion direction: exporters extrude
+panels along their height as often as through the glass.  A panel is a thin solid; its two
+largest faces are parallel and opposite.  The climbable one is the face carrying a marker,
+else the exterior face (the one facing away from the building's centre).  Its boundary
+becomes one or more convex polygons, counter-clockwise about the outward normal.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..kernels.polygon import convex_parts, face_polygons, planar_faces, polygon_area
+from ..kernels.tolerances import TOL
+from .classify import ElementInfo, Issue
+from .extrusions import Prism
+from .geometry import Mesh, Shape
+
+
+@dataclass(frozen=True)
+class FaceCandidate:
+    """One of a thin solid's two large faces, in world coordinates."""
+
+    normal: np.ndarray  # (3,) unit, out of the solid
+    offset: float  # plane: normal . x = offset
+    polygons: tuple[tuple[np.ndarray, tuple[np.ndarray, ...]], ...]  # (outer (k,3), holes)
+    area: float
+    centroid: np.ndarray  # (3,)
+
+
+@dataclass(frozen=True)
+class LargeFaces:
+    faces: tuple[FaceCandidate, FaceCandidate]
+    thickness: float
+
+
+@dataclass(frozen=True)
+class PanelFaces:
+    info: ElementInfo
+    faces: tuple[FaceCandidate, FaceCandidate]
+    thickness: float
+
+
+@dataclass(frozen=True)
+class WallPart:
+    """A convex climbable polygon of one panel."""
+
+    info: ElementInfo
+    part: int
+    polygon: np.ndarray  # (k, 3) CCW about normal
+    normal: np.ndarray
+    area: float
+    thickness: float
+    side: str  # "marker" | "exterior"
+    panel_index: int
+    face_index: int
+
+
+# A local face: (normal (3,), offset, [(outer (k,3), [holes])], area), in the shape's frame.
+_LocalFace = tuple[np.ndarray, float, list, float]
+
+
+def _pick_pair(faces: list[_LocalFace]):
+    """The largest face and the largest one opposite it, checked to be a thin solid's;
+    faces sorted by area, largest first.  Returns ((a, b, thickness), None) or (None, why)."""
+    if len(faces) < 2:
+        return None, "not a solid (fewer than two planar faces)"
+    first = faces[0]
+    second = next((f for f in faces[1:] if f[0] @ first[0] < -(1.0 - TOL.normal_cos * 10)), None)
+    if second is None:
+        return None, "not a thin solid (its largest face has no parallel opposite face)"
+    thickness = abs(first[1] + second[1])
+    if thickness > TOL.thin_ratio * np.sqrt(first[3]):
+        return None, f"not a thin solid (thickness {thickness:.4g} m for a face of {first[3]:.4g} m^2)"
+    if abs(first[3] - second[3]) > TOL.face_area_ratio * first[3]:
+        return None, (f"not a thin solid (its two large faces differ in area: "
+                      f"{first[3]:.4g} and {second[3]:.4g} m^2)")
+    others = [f for f in faces if f is not first and f is not second]
+    if others and others[0][3] > 0.9 * second[3]:
+        return None, "not a thin solid (a third face is as large as the two main ones)"
+    return (first, second, thickness), None
+
+
+def _mesh_local_faces(mesh: Mesh) -> list[_LocalFace]:
+    out = []
+    for f in planar_faces(mesh.local, mesh.faces)[:8]:
+        polys = [(outer, list(holes)) for outer, holes in face_polygons(mesh.local, mesh.faces, f)]
+        out.append((f.normal, f.offset, polys, f.area))
+    return out
+
+
+def _prism_local_faces(prism: Prism) -> list[_LocalFace]:
+    """The faces of a right prism, exactly: two caps and one quad per profile edge."""
+    P = prism.profile
+    d = prism.depth
+    k = P.shape[0]
+    area2 = float((P[:, 0] * np.roll(P[:, 1], -1) - np.roll(P[:, 0], -1) * P[:, 1]).sum())
+    top = np.c_[P, np.full(k, d)]
+    bottom = np.c_[P, np.zeros(k)][::-1]
+    faces: list[_LocalFace] = [
+        (np.array([0.0, 0.0, 1.0]), d, [(top, [])], 0.5 * area2),
+        (np.array([0.0, 0.0, -1.0]), 0.0, [(bottom, [])], 0.5 * area2),
+    ]
+    if prism.radius is None:
+        for i in range(k):
+            a, b = P[i], P[(i + 1) % k]
+            e = b - a
+            length = float(np.hypot(*e))
+            n = np.array([e[1] / length, -e[0] / length, 0.0])
+            quad = np.array([[a[0], a[1], 0.0], [b[0], b[1], 0.0], [b[0], b[1], d], [a[0], a[1], d]])
+            faces.append((n, float(n[:2] @ a), [(quad, [])], length * d))
+    faces.sort(key=lambda f: -f[3])
+    return faces
+
+
+def _to_world(face: _LocalFace, matrix: np.ndarray) -> FaceCandidate:
+    n_local, offset, polys, _ = face
+    R = matrix[:3, :3]
+    t = matrix[:3, 3]
+    n = R @ n_local
+    world = tuple((outer @ R.T + t, tuple(h @ R.T + t for h in holes)) for outer, holes in polys)
+    allpts = np.vstack([p[0] for p in world])
+    return FaceCandidate(
+        normal=n,
+        offset=float(offset + n @ t),
+        polygons=world,
+        area=float(sum(polygon_area(p[0]) for p in world)),
+        centroid=allpts.mean(axis=0),
+    )
+
+
+class LargeFaceFinder:
+    """The two large faces of thin solids, analysed once per distinct local shape."""
+
+    def __init__(self):
+        self.cache: dict[str, tuple] = {}
+
+    def __call__(self, shape: Shape) -> tuple[LargeFaces | None, str | None]:
+        key = ("p" if isinstance(shape, Prism) else "m") + shape.key
+        if key not in self.cache:
+            local = _prism_local_faces(shape) if isinstance(shape, Prism) else _mesh_local_faces(shape)
+            self.cache[key] = _pick_pair(local)
+        pair, reason = self.cache[key]
+        if pair is None:
+            return None, reason
+        a, b, thickness = pair
+        return LargeFaces((_to_world(a, shape.matrix), _to_world(b, shape.matrix)), float(thickness)), None
+
+
+def extract_panel_faces(
+    panels: tuple[ElementInfo, ...], shapes: dict[str, Shape], finder: LargeFaceFinder | None = None
+) -> tuple[list[PanelFaces], list[Issue]]:
+    """Both large faces of every panel that has a shape; an issue for each one that is not
+    a thin solid (reported with its GlobalId, never raised)."""
+    finder = finder or LargeFaceFinder()
+    out: list[PanelFaces] = []
+    issues: list[Issue] = []
+    for info in panels:
+        shape = shapes.get(info.guid)
+        if shape is None:
+            continue
+        large, reason = finder(shape)
+        if large is None:
+            issues.append(Issue(info.guid, info.ifc_class, f"panel skipped: {reason}", "not-thin-solid"))
+            continue
+        out.append(PanelFaces(info, large.faces, large.thickness))
+    return out, issues
+
+
+def choose_walls(
+    panels: list[PanelFaces],
+    marker_faces: dict[int, set[int]],
+    centre: np.ndarray,
+) -> tuple[list[WallPart], list[Issue]]:
+    """The climbable face(s) of every panel, split into convex parts.
+
+    ``marker_faces``: panel index -> indices (0/1) of its faces that carry markers.
+    ``centre``: the building's centre; a face without markers is climbable when it faces
+    away from it.  A panel with markers on both faces gives both faces.
+    """
+    walls: list[WallPart] = []
+    issues: list[Issue] = []
+    for pi, pf in enumerate(panels):
+        chosen = sorted(marker_faces.get(pi, ()))
+        side = "marker"
+        if not chosen:
+            side = "exterior"
+            d = [float(f.normal @ (f.centroid - centre)) for f in pf.faces]
+            if abs(d[0] - d[1]) < 1e-6:
+                issues.append(Issue(pf.info.guid, pf.info.ifc_class,
+                                    "exterior side ambiguous (the building centre lies in the panel's plane); "
+                                    "took the face whose normal points to +x/+y/+z; add a marker to choose",
+                                    "ambiguous-side"))
+                key = [tuple(np.round(f.normal, 9)) for f in pf.faces]
+                chosen = [0 if key[0] >= key[1] else 1]
+            else:
+                chosen = [0 if d[0] > d[1] else 1]
+        elif len(chosen) == 2:
+            issues.append(Issue(pf.info.guid, pf.info.ifc_class,
+                                "markers on both faces of one panel: both faces are climbable walls", "two-sided"))
+        part = 0
+        for fi in chosen:
+            face = pf.faces[fi]
+            for outer, holes in face.polygons:
+                if holes:
+                    issues.append(Issue(pf.info.guid, pf.info.ifc_class,
+                                        f"panel face has {len(holes)} hole(s): split around them", "holes"))
+                for poly in convex_parts(outer, list(holes), face.normal):
+                    walls.append(WallPart(pf.info, part, poly, face.normal, polygon_area(poly),
+                                          pf.thickness, side, pi, fi))
+                    part += 1
+    return walls, issues

@@ -1,0 +1,254 @@
+"""Minimal enveloping cylinders {p0, p1, radius} (seed 000, eq. 6).
+
+A cylinder is its axis segment ``p0, p1: (3,)`` and ``radius``; it contains a point when the
+point's distance to the axis line is at most the radius and its projection on the axis lies
+between p0 and p1.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import ConvexHull, QhullError
+
+from .polygon import plane_basis
+from .tolerances import TOL
+
+
+@dataclass(frozen=True)
+class Cylinder:
+    p0: np.ndarray
+    p1: np.ndarray
+    radius: float
+    #: True when the shape is a straight prism along the axis and the radius is exact.
+    exact: bool = False
+
+    @property
+    def axis(self) -> np.ndarray:
+        d = self.p1 - self.p0
+        return d / np.linalg.norm(d)
+
+    @property
+    def length(self) -> float:
+        return float(np.linalg.norm(self.p1 - self.p0))
+
+    @property
+    def volume(self) -> float:
+        return float(np.pi * self.radius**2 * self.length)
+
+
+def min_enclosing_circle(points: np.ndarray) -> tuple[np.ndarray, float]:
+    """Smallest circle ``(centre: (2,), radius)`` containing ``points: (n, 2)``.
+
+    Welzl's algorithm (iterative, move-to-front) on the convex hull's vertices, so it costs
+    O(h) expected with h hull vertices; deterministic (fixed shuffle seed).  The inner loops
+    run on Python floats: for the few dozen hull points of a section that is several times
+    faster than numpy calls.
+    """
+    pts = _hull_2d(np.asarray(points, dtype=float))
+    n = pts.shape[0]
+    if n == 0:
+        raise ValueError("no points")
+    order = np.random.default_rng(0).permutation(n)
+    P = [(float(x), float(y)) for x, y in pts[order]]
+    hypot = math.hypot
+    cx, cy = P[0]
+    r = 0.0
+    eps = 1e-12
+    for i in range(1, n):
+        xi, yi = P[i]
+        if hypot(xi - cx, yi - cy) <= r + eps * (1 + r):
+            continue
+        cx, cy, r = xi, yi, 0.0
+        for j in range(i):
+            xj, yj = P[j]
+            if hypot(xj - cx, yj - cy) <= r + eps * (1 + r):
+                continue
+            cx, cy = 0.5 * (xi + xj), 0.5 * (yi + yj)
+            r = 0.5 * hypot(xi - xj, yi - yj)
+            for k in range(j):
+                xk, yk = P[k]
+                if hypot(xk - cx, yk - cy) <= r + eps * (1 + r):
+                    continue
+                cx, cy, r = _circumcircle(P[i], P[j], P[k])
+    centre = np.array([cx, cy])
+    # final radius from the data, so every point is inside to rounding
+    r = float(np.sqrt(((pts - centre) ** 2).sum(axis=1).max()))
+    return centre, r
+
+
+def _hull_2d(pts: np.ndarray) -> np.ndarray:
+    if pts.shape[0] <= 24:  # Welzl on a few points beats building a hull
+        return pts
+    try:
+        hull = ConvexHull(pts)
+    except (QhullError, ValueError):
+        return pts  # collinear or degenerate: Welzl copes with all points
+    return pts[hull.vertices]
+
+
+def _circumcircle(a, b, c) -> tuple[float, float, float]:
+    ax, ay = a
+    bx, by = b
+    cx, cy = c
+    d = 2.0 * (ax * (by - cy) + bx * (cy - ay) + cx * (ay - by))
+    if abs(d) < 1e-300:
+        # collinear: the circle on the two farthest points
+        pairs = [(a, b), (a, c), (b, c)]
+        p, q = max(pairs, key=lambda pq: math.hypot(pq[0][0] - pq[1][0], pq[0][1] - pq[1][1]))
+        return 0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1]), 0.5 * math.hypot(p[0] - q[0], p[1] - q[1])
+    a2, b2, c2 = ax * ax + ay * ay, bx * bx + by * by, cx * cx + cy * cy
+    ux = (a2 * (by - cy) + b2 * (cy - ay) + c2 * (ay - by)) / d
+    uy = (a2 * (cx - bx) + b2 * (ax - cx) + c2 * (bx - ax)) / d
+    return ux, uy, math.hypot(ax - ux, ay - uy)
+
+
+def cylinder_along(points: np.ndarray, axis: np.ndarray) -> Cylinder:
+    """The smallest cylinder with direction ``axis: (3,)`` containing ``points: (n, 3)``:
+    the minimal enclosing circle of the points projected on the plane normal to the axis,
+    ends at the extreme projections on the axis."""
+    axis = np.asarray(axis, dtype=float)
+    axis = axis / np.linalg.norm(axis)
+    basis = plane_basis(axis)
+    pts = np.asarray(points, dtype=float)
+    origin = pts.mean(axis=0)
+    rel = pts - origin
+    uv = rel @ basis.T
+    t = rel @ axis
+    centre2, r = min_enclosing_circle(uv)
+    base = origin + centre2 @ basis
+    return Cylinder(base + t.min() * axis, base + t.max() * axis, r)
+
+
+def is_prism_along(points: np.ndarray, axis: np.ndarray, tol: float = TOL.prism) -> bool:
+    """True when ``points: (n, 3)`` are the vertices of a right prism along ``axis``: every
+    point lies on one of the two end planes, and the two ends project onto the same set."""
+    axis = np.asarray(axis, dtype=float)
+    axis = axis / np.linalg.norm(axis)
+    pts = np.asarray(points, dtype=float)
+    rel = pts - pts.mean(axis=0)
+    t = rel @ axis
+    length = t.max() - t.min()
+    scale = max(float(np.abs(rel).max()), 1.0)
+    tol = tol * scale
+    if length <= tol:
+        return False
+    low = np.abs(t - t.min()) <= tol
+    high = np.abs(t - t.max()) <= tol
+    if not (low | high).all() or not low.any() or not high.any():
+        return False
+    basis = plane_basis(axis)
+    a = _unique_rows(rel[low] @ basis.T, tol)
+    b = _unique_rows(rel[high] @ basis.T, tol)
+    if a.shape != b.shape:
+        return False
+    # every end-point of one cap has a partner on the other
+    d = np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2)
+    return bool((d.min(axis=1) <= 10 * tol).all() and (d.min(axis=0) <= 10 * tol).all())
+
+
+def _unique_rows(p: np.ndarray, tol: float) -> np.ndarray:
+    q = np.round(p / max(tol * 10, 1e-300))
+    _, idx = np.unique(q, axis=0, return_index=True)
+    return p[np.sort(idx)]
+
+
+def _hull_points(points: np.ndarray) -> np.ndarray:
+    pts = np.unique(np.asarray(points, dtype=float), axis=0)
+    if pts.shape[0] <= 4:
+        return pts
+    try:
+        return pts[ConvexHull(pts).vertices]
+    except (QhullError, ValueError):
+        return pts
+
+
+def enveloping_cylinder(
+    points: np.ndarray, candidate_axes: np.ndarray | None = None, refine: bool = True
+) -> Cylinder:
+    """A tight cylinder containing every point of ``points: (n, 3)`` (Algorithm 1's
+    CYLINDRICALENVELOPE).
+
+    A straight right prism (an extruded member) gets its exact minimal cylinder: the axis
+    along the extrusion — of the directions in ``candidate_axes: (k, 3)`` (e.g. its planar
+    faces' normals) along which the points form a prism, the longest — and the section's
+    minimal enclosing circle (``exact=True``).  Any other shape gets the smallest-volume
+    cylinder over the candidate axes, the principal axes of its points and, with ``refine``,
+    a local search over directions from the best of those.
+    """
+    pts = _hull_points(points)
+    if pts.shape[0] == 0:
+        raise ValueError("no points")
+    if pts.shape[0] == 1:
+        return Cylinder(pts[0].copy(), pts[0].copy(), 0.0, True)
+    cands = _candidate_axes(pts, candidate_axes)
+    given = _candidate_axes(pts, candidate_axes, principal=False) if candidate_axes is not None else []
+    # the member axis: of the directions along which the shape is a prism, the longest
+    centred = pts - pts.mean(axis=0)
+    by_length = sorted(given, key=lambda a: -float(np.ptp(centred @ a)))
+    for a in by_length:
+        if is_prism_along(pts, a):
+            c = cylinder_along(pts, a)
+            return Cylinder(c.p0, c.p1, c.radius, True)
+    best = min((cylinder_along(pts, a) for a in cands), key=lambda c: (c.volume, -c.length))
+    if refine:
+        best = _refine(pts, best)
+    return best
+
+
+def _candidate_axes(pts: np.ndarray, extra: np.ndarray | None, principal: bool = True) -> list[np.ndarray]:
+    """Unit directions, one per line (a and -a count once): the principal axes of ``pts``
+    (with ``principal``) then ``extra``."""
+    cands: list[np.ndarray] = []
+    if principal:
+        rel = pts - pts.mean(axis=0)
+        _, _, vt = np.linalg.svd(rel, full_matrices=False)
+        cands = [v for v in vt]
+    if extra is not None:
+        cands.extend(np.asarray(extra, dtype=float))
+    out: list[np.ndarray] = []
+    for c in cands:
+        n = np.linalg.norm(c)
+        if n < 1e-12:
+            continue
+        c = c / n
+        if all(abs(c @ o) < 1 - 1e-9 for o in out):
+            out.append(c)
+    return out
+
+
+def _refine(pts: np.ndarray, start: Cylinder) -> Cylinder:
+    """Nelder-Mead over the axis direction (two angles about the start axis), minimising
+    the cylinder's volume.  Keeps the start when nothing better is found."""
+    from scipy.optimize import minimize
+
+    axis0 = start.axis
+    basis = plane_basis(axis0)
+
+    def direction(x: np.ndarray) -> np.ndarray:
+        d = axis0 + x[0] * basis[0] + x[1] * basis[1]
+        return d / np.linalg.norm(d)
+
+    def cost(x: np.ndarray) -> float:
+        return cylinder_along(pts, direction(x)).volume
+
+    res = minimize(cost, np.zeros(2), method="Nelder-Mead",
+                   options={"xatol": 1e-7, "fatol": 1e-12, "maxiter": 80, "initial_simplex": np.array([[0, 0], [0.05, 0], [0, 0.05]])})
+    cyl = cylinder_along(pts, direction(res.x))
+    return cyl if cyl.volume < start.volume else start
+
+
+def contains(cyl: Cylinder, points: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+    """Boolean ``(n,)``: which of ``points: (n, 3)`` lie inside ``cyl`` (with ``tol`` metres)."""
+    pts = np.asarray(points, dtype=float)
+    d = cyl.p1 - cyl.p0
+    L = np.linalg.norm(d)
+    if L == 0:
+        return np.linalg.norm(pts - cyl.p0, axis=1) <= cyl.radius + tol
+    a = d / L
+    rel = pts - cyl.p0
+    t = rel @ a
+    radial = np.linalg.norm(rel - t[:, None] * a, axis=1)
+    return (radial <= cyl.radius + tol) & (t >= -tol) & (t <= L + tol)

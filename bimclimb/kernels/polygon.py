@@ -1,0 +1,304 @@
+"""Planes, planar faces of triangle meshes, and convex polygons in 3D.
+
+A polygon is ``(k, 3) float`` vertices in order, counter-clockwise seen from the side its
+normal points to (the right-hand rule over the vertices gives the normal).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+
+from .tolerances import TOL
+
+
+@dataclass(frozen=True)
+class PlanarFace:
+    """A set of coplanar triangles of a mesh with one outward normal.
+
+    ``normal: (3,)`` unit, pointing out of the solid (the triangles' winding);
+    ``offset``: the plane is ``normal . x = offset``; ``area``: total triangle area;
+    ``triangles: (k,) int`` indices into the mesh's faces.
+    """
+
+    normal: np.ndarray
+    offset: float
+    area: float
+    triangles: np.ndarray
+
+
+def triangle_normals(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit normals ``(m, 3)`` and areas ``(m,)`` of triangles ``faces: (m, 3) int`` over
+    ``vertices: (n, 3)``.  Degenerate triangles get a zero normal and zero area."""
+    tri = vertices[faces]
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    norm = np.linalg.norm(cross, axis=1)
+    areas = 0.5 * norm
+    safe = np.where(norm > 0, norm, 1.0)
+    normals = cross / safe[:, None]
+    normals[norm <= 0] = 0.0
+    return normals, areas
+
+
+def planar_faces(
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    angle_tol: float = TOL.normal_cos,
+    dist_tol: float = TOL.plane_distance,
+) -> list[PlanarFace]:
+    """Group the triangles of a mesh into planar faces, largest area first.
+
+    Two triangles belong to one face when their normals agree within ``angle_tol``
+    (``1 - n1 . n2``) and their planes within ``dist_tol`` metres.  Coplanar triangles that
+    are not connected (two panels in one plane) share a face here: split them with
+    :func:`face_polygons`.
+    """
+    normals, areas = triangle_normals(vertices, faces)
+    valid = areas > TOL.min_triangle_area
+    idx = np.flatnonzero(valid)
+    if idx.size == 0:
+        return []
+    n = normals[idx]
+    d = np.einsum("ij,ij->i", n, vertices[faces[idx, 0]])
+    a = areas[idx]
+    order = np.argsort(-a, kind="stable")
+    unassigned = np.ones(idx.size, dtype=bool)
+    result: list[PlanarFace] = []
+    for i in order:
+        if not unassigned[i]:
+            continue
+        cand = np.flatnonzero(unassigned)
+        same = (n[cand] @ n[i] > 1.0 - angle_tol) & (np.abs(d[cand] - d[i]) < dist_tol)
+        members = cand[same]
+        unassigned[members] = False
+        w = a[members]
+        normal = (n[members] * w[:, None]).sum(axis=0)
+        normal /= np.linalg.norm(normal)
+        offset = float((d[members] * w).sum() / w.sum())
+        result.append(PlanarFace(normal, offset, float(w.sum()), idx[members]))
+    result.sort(key=lambda f: -f.area)
+    return result
+
+
+def plane_basis(normal: np.ndarray) -> np.ndarray:
+    """Two unit vectors ``(2, 3)`` (u, v) with (u, v, normal) right-handed and orthonormal."""
+    nx, ny, nz = (float(c) for c in normal)
+    length = math.sqrt(nx * nx + ny * ny + nz * nz)
+    nx, ny, nz = nx / length, ny / length, nz / length
+    if abs(nx) < 0.9:  # u = (1, 0, 0) x n
+        ux, uy, uz = 0.0, -nz, ny
+    else:  # u = (0, 1, 0) x n
+        ux, uy, uz = nz, 0.0, -nx
+    lu = math.sqrt(ux * ux + uy * uy + uz * uz)
+    ux, uy, uz = ux / lu, uy / lu, uz / lu
+    # v = n x u
+    return np.array([[ux, uy, uz], [ny * uz - nz * uy, nz * ux - nx * uz, nx * uy - ny * ux]])
+
+
+def face_polygons(
+    vertices: np.ndarray, faces: np.ndarray, face: PlanarFace
+) -> list[tuple[np.ndarray, list[np.ndarray]]]:
+    """Boundary of a planar face as polygons, one per connected component.
+
+    Returns ``[(outer: (k, 3), holes: [(h, 3), ...]), ...]``, each ring counter-clockwise
+    about ``face.normal`` (holes clockwise), collinear vertices removed, each vertex snapped
+    to the mesh vertex it came from so no accuracy is lost in the 2D round trip.
+    """
+    basis = plane_basis(face.normal)
+    origin = vertices[faces[face.triangles[0], 0]]
+    used = np.unique(faces[face.triangles])
+    local = (vertices[used] - origin) @ basis.T
+    remap = np.full(vertices.shape[0], -1)
+    remap[used] = np.arange(used.size)
+    tris = remap[faces[face.triangles]]
+    geoms = shapely.polygons(local[tris])
+    merged = shapely.union_all(geoms, grid_size=None)
+    if not merged.is_valid:
+        merged = shapely.make_valid(merged)
+    parts = [g for g in getattr(merged, "geoms", [merged]) if g.geom_type == "Polygon" and g.area > 0]
+    offset_point = origin + face.normal * (face.offset - face.normal @ origin)
+
+    def lift(ring_coords: np.ndarray) -> np.ndarray:
+        pts = np.asarray(ring_coords)[:-1]
+        pts = drop_collinear(pts)
+        # snap back to the originating mesh vertices
+        dist = np.linalg.norm(local[None, :, :] - pts[:, None, :], axis=2)
+        nearest = dist.argmin(axis=1)
+        snapped = dist[np.arange(pts.shape[0]), nearest] < TOL.snap
+        out = offset_point + pts @ basis
+        out[snapped] = vertices[used[nearest[snapped]]]
+        return out
+
+    result = []
+    for poly in sorted(parts, key=lambda p: -p.area):
+        poly = shapely.geometry.polygon.orient(poly, 1.0)
+        outer = lift(np.asarray(poly.exterior.coords))
+        holes = [lift(np.asarray(r.coords)) for r in poly.interiors]
+        result.append((outer, holes))
+    return result
+
+
+def drop_collinear(pts: np.ndarray, tol: float = TOL.collinear) -> np.ndarray:
+    """Remove vertices of a closed 2D ring ``(k, 2)`` that lie on the segment of their
+    neighbours (and repeated vertices)."""
+    changed = True
+    while changed and pts.shape[0] > 3:
+        changed = False
+        prev = np.roll(pts, 1, axis=0)
+        nxt = np.roll(pts, -1, axis=0)
+        a = pts - prev
+        b = nxt - pts
+        cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+        scale = np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1)
+        bad = (np.abs(cross) <= tol * np.maximum(scale, 1e-300)) | (np.linalg.norm(a, axis=1) < TOL.snap)
+        if bad.any():
+            first = int(np.flatnonzero(bad)[0])
+            pts = np.delete(pts, first, axis=0)
+            changed = True
+    return pts
+
+
+def polygon_normal(polygon: np.ndarray) -> np.ndarray:
+    """Unit normal ``(3,)`` of a planar polygon ``(k, 3)`` by Newell's method (right-hand
+    rule over the vertex order)."""
+    p = np.asarray(polygon, dtype=float)
+    q = np.roll(p, -1, axis=0)
+    n = np.array(
+        [
+            ((p[:, 1] - q[:, 1]) * (p[:, 2] + q[:, 2])).sum(),
+            ((p[:, 2] - q[:, 2]) * (p[:, 0] + q[:, 0])).sum(),
+            ((p[:, 0] - q[:, 0]) * (p[:, 1] + q[:, 1])).sum(),
+        ]
+    )
+    length = np.linalg.norm(n)
+    return n / length if length > 0 else n
+
+
+def polygon_area(polygon: np.ndarray) -> float:
+    """Area of a planar polygon ``(k, 3)``."""
+    p = np.asarray(polygon, dtype=float)
+    return 0.5 * float(np.linalg.norm(np.cross(p, np.roll(p, -1, axis=0)).sum(axis=0)))
+
+
+def to_plane(polygon: np.ndarray, normal: np.ndarray, origin: np.ndarray | None = None) -> np.ndarray:
+    """2D coordinates ``(k, 2)`` of 3D points in the plane basis of ``normal``."""
+    basis = plane_basis(normal)
+    o = polygon[0] if origin is None else origin
+    return (np.asarray(polygon) - o) @ basis.T
+
+
+def is_convex(polygon: np.ndarray, normal: np.ndarray, tol: float = TOL.collinear) -> bool:
+    """True when the polygon ``(k, 3)`` turns left (about ``normal``) at every vertex."""
+    p = np.asarray(polygon, dtype=float)
+    a = p - np.roll(p, 1, axis=0)
+    b = np.roll(p, -1, axis=0) - p
+    turn = np.cross(a, b) @ normal
+    scale = np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1)
+    return bool((turn >= -tol * scale).all())
+
+
+def planarity_error(polygon: np.ndarray, normal: np.ndarray) -> float:
+    """Largest distance (m) of the polygon's vertices from its mean plane along ``normal``."""
+    p = np.asarray(polygon, dtype=float)
+    d = p @ normal
+    return float(np.abs(d - d.mean()).max())
+
+
+def convex_parts(outer: np.ndarray, holes: list[np.ndarray], normal: np.ndarray) -> list[np.ndarray]:
+    """Split a planar polygon (``outer: (k, 3)`` CCW about ``normal``, optional holes) into
+    convex polygons covering it exactly (Hertel-Mehlhorn over a constrained Delaunay
+    triangulation: at most four times the optimal number of parts).  A convex polygon
+    without holes comes back as it is."""
+    if not holes and is_convex(outer, normal):
+        return [outer]
+    basis = plane_basis(normal)
+    origin = outer[0]
+    allpts = np.vstack([outer] + holes)
+    local_all = (allpts - origin) @ basis.T
+    k = outer.shape[0]
+    shell = local_all[:k]
+    hole_rings = []
+    start = k
+    for h in holes:
+        hole_rings.append(local_all[start : start + h.shape[0]])
+        start += h.shape[0]
+    poly = shapely.Polygon(shell, hole_rings)
+    tris = shapely.constrained_delaunay_triangles(poly)
+    # index triangle vertices back into allpts
+    pieces: list[list[int]] = []
+    for t in getattr(tris, "geoms", [tris]):
+        coords = np.asarray(t.exterior.coords)[:-1]
+        ids = [int(np.linalg.norm(local_all - c, axis=1).argmin()) for c in coords]
+        if _signed_area2(local_all[ids]) < 0:
+            ids.reverse()
+        pieces.append(ids)
+    pieces = _hertel_mehlhorn(pieces, local_all)
+    return [allpts[ids] for ids in pieces]
+
+
+def _signed_area2(p: np.ndarray) -> float:
+    return float((p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1]).sum())
+
+
+def _is_convex_2d(p: np.ndarray) -> bool:
+    a = p - np.roll(p, 1, axis=0)
+    b = np.roll(p, -1, axis=0) - p
+    cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    scale = np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1)
+    return bool((cross >= -TOL.collinear * scale).all())
+
+
+def _hertel_mehlhorn(pieces: list[list[int]], pts: np.ndarray) -> list[list[int]]:
+    """Greedily remove diagonals between CCW convex pieces while the union stays convex."""
+    merged = True
+    while merged:
+        merged = False
+        edge_owner: dict[tuple[int, int], int] = {}
+        for pi, ids in enumerate(pieces):
+            for a, b in zip(ids, ids[1:] + ids[:1]):
+                edge_owner[(a, b)] = pi
+        for (a, b), pi in sorted(edge_owner.items()):
+            pj = edge_owner.get((b, a))
+            if pj is None or pj == pi:
+                continue
+            P, Q = pieces[pi], pieces[pj]
+            i = P.index(a)
+            # P has a->b; Q has b->a. Union ring: P from b around to a, then Q from a around to b.
+            p_rot = P[P.index(b):] + P[: P.index(b)]  # starts at b, ends at a
+            q_rot = Q[Q.index(a):] + Q[: Q.index(a)]  # starts at a, ends at b
+            ring = p_rot + q_rot[1:-1]
+            del i
+            if _is_convex_2d(pts[ring]):
+                pieces = [p for k, p in enumerate(pieces) if k not in (pi, pj)] + [ring]
+                merged = True
+                break
+    # tidy: drop collinear vertices introduced by merges
+    out = []
+    for ids in pieces:
+        ring = list(ids)
+        changed = True
+        while changed and len(ring) > 3:
+            changed = False
+            for k in range(len(ring)):
+                a, b, c = pts[ring[k - 1]], pts[ring[k]], pts[ring[(k + 1) % len(ring)]]
+                u, v = b - a, c - b
+                if abs(u[0] * v[1] - u[1] * v[0]) <= TOL.collinear * np.linalg.norm(u) * np.linalg.norm(v):
+                    ring.pop(k)
+                    changed = True
+                    break
+        out.append(ring)
+    out.sort(key=lambda r: min(r))
+    return out
+
+
+def point_in_convex(point: np.ndarray, polygon: np.ndarray, normal: np.ndarray, margin: float = 0.0) -> bool:
+    """True when ``point: (3,)`` projected on the polygon's plane lies inside the convex
+    ``polygon: (k, 3)`` (CCW about ``normal``), allowing ``margin`` metres outside."""
+    p = np.asarray(polygon, dtype=float)
+    edges = np.roll(p, -1, axis=0) - p
+    inward = np.cross(normal, edges)
+    inward /= np.linalg.norm(inward, axis=1, keepdims=True)
+    return bool((((point - p) * inward).sum(axis=1) >= -margin).all())

@@ -1,0 +1,82 @@
+"""Rigid transforms as 4x4 homogeneous matrices.
+
+``T_a_b`` maps coordinates in frame b to frame a: ``p_a = T_a_b @ p_b``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def make_transform(R: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Compose ``R: (3, 3)`` and ``t: (3,)`` into ``T: (4, 4)``."""
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = t
+    return T
+
+
+def invert(T: np.ndarray) -> np.ndarray:
+    """Inverse of a rigid ``T: (4, 4)`` (R^T, -R^T t)."""
+    R = T[:3, :3]
+    t = T[:3, 3]
+    return make_transform(R.T, -R.T @ t)
+
+
+def apply(T: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Apply ``T: (4, 4)`` to ``points: (n, 3)``; returns ``(n, 3)``."""
+    return points @ T[:3, :3].T + T[:3, 3]
+
+
+def rigid_error(T: np.ndarray) -> float:
+    """How far ``T`` is from a proper rigid transform: max of |R^T R - I|, |det R - 1| and
+    the bottom row's deviation from (0, 0, 0, 1)."""
+    T = np.asarray(T, dtype=float)
+    if T.shape != (4, 4):
+        raise ValueError(f"expected a (4, 4) transform, got shape {T.shape}")
+    R = T[:3, :3]
+    orth = np.abs(R.T @ R - np.eye(3)).max()
+    det = abs(np.linalg.det(R) - 1.0)
+    bottom = np.abs(T[3] - np.array([0.0, 0.0, 0.0, 1.0])).max()
+    return float(max(orth, det, bottom))
+
+
+def fit_rigid(source: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, float]:
+    """Least-squares rigid transform mapping ``source`` onto ``target`` (seed 000, eq. 8-13).
+
+    ``source, target: (n, 3)`` corresponding points, n >= 3 not collinear.  Returns
+    ``(T_target_source: (4, 4), rms_residual)``.
+
+    The paper's method (Arun et al.): centroids (eq. 8), centred points (eq. 9), the 3x3
+    correlation ``Q = sum_i q_target_i q_source_i^T`` (eq. 10), its SVD ``Q = U S V^T``
+    (eq. 11).  The rotation is ``R = U diag(1, 1, d) V^T`` with ``d = det(U V^T)`` — the
+    paper's eq. 12 written with the reflection guard: without ``d`` a coplanar or noisy set
+    (four marker corners are coplanar) can yield a reflection with det R = -1.  Then
+    ``t = c_target - R c_source`` (eq. 13).
+    """
+    source = np.asarray(source, dtype=float)
+    target = np.asarray(target, dtype=float)
+    if source.shape != target.shape or source.ndim != 2 or source.shape[1] != 3:
+        raise ValueError(f"expected two (n, 3) arrays, got {source.shape} and {target.shape}")
+    c_s = source.mean(axis=0)
+    c_t = target.mean(axis=0)
+    q_s = source - c_s
+    q_t = target - c_t
+    Q = q_t.T @ q_s
+    U, _, Vt = np.linalg.svd(Q)
+    d = np.sign(np.linalg.det(U @ Vt))
+    if d == 0:
+        d = 1.0
+    R = U @ np.diag([1.0, 1.0, d]) @ Vt
+    t = c_t - R @ c_s
+    residual = target - (source @ R.T + t)
+    rms = float(np.sqrt((residual**2).sum(axis=1).mean()))
+    return make_transform(R, t), rms
+
+
+def quaternion_xyzw(R: np.ndarray) -> np.ndarray:
+    """Unit quaternion (x, y, z, w) of rotation ``R: (3, 3)``, w >= 0 (ROS/Foxglove/TUM order)."""
+    from scipy.spatial.transform import Rotation
+
+    q = Rotation.from_matrix(R).as_quat()
+    return q if q[3] >= 0 else -q

@@ -1,0 +1,129 @@
+"""Bad input: a one-line error naming the culprit, exit 1, and no output file."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from bimclimb.cli import main
+
+
+def run(args):
+    return CliRunner().invoke(main, [str(a) for a in args])
+
+
+def assert_clean_error(res, *needles, out: Path | None = None):
+    assert res.exit_code == 1, res.output
+    assert res.exception is None or isinstance(res.exception, SystemExit), res.exception
+    lines = [ln for ln in res.output.splitlines() if ln.strip()]
+    assert len(lines) == 1, res.output
+    assert lines[0].startswith("bimclimb: error: ")
+    for n in needles:
+        assert n in lines[0], lines[0]
+    if out is not None:
+        assert not out.exists()
+        assert not [p for p in out.parent.iterdir() if p.name.startswith(f".{out.name}.")]  # no temp left
+
+
+@pytest.fixture()
+def small_ifc(real_dir) -> Path:
+    return real_dir / "revit2021_tested_sample_project.ifc"
+
+
+def test_missing_file(tmp_path):
+    out = tmp_path / "m.json"
+    assert_clean_error(run(["compile", tmp_path / "nope.ifc", "-o", out]), "nope.ifc", "no such file", out=out)
+
+
+def test_directory_is_not_a_file(tmp_path):
+    out = tmp_path / "m.json"
+    assert_clean_error(run(["compile", tmp_path, "-o", out]), str(tmp_path), "not a file", out=out)
+
+
+def test_not_ifc(tmp_path):
+    bad = tmp_path / "notes.ifc"
+    bad.write_text("hello, this is not a model\n")
+    out = tmp_path / "m.json"
+    assert_clean_error(run(["compile", bad, "-o", out]), "notes.ifc", "not an IFC file", out=out)
+
+
+def test_truncated_step(tmp_path, small_ifc):
+    data = small_ifc.read_bytes()
+    bad = tmp_path / "cut.ifc"
+    bad.write_bytes(data[: len(data) // 2])
+    out = tmp_path / "m.json"
+    assert_clean_error(run(["compile", bad, "-o", out]), "cut.ifc", "truncated", out=out)
+
+
+def test_unsupported_schema(tmp_path, small_ifc):
+    text = small_ifc.read_text(encoding="latin-1").replace("FILE_SCHEMA(('IFC2X3'))", "FILE_SCHEMA(('IFC2X_FINAL'))")
+    assert "IFC2X_FINAL" in text
+    bad = tmp_path / "old.ifc"
+    bad.write_text(text, encoding="latin-1")
+    out = tmp_path / "m.json"
+    assert_clean_error(run(["compile", bad, "-o", out]), "old.ifc", "IFC2X_FINAL", "not supported", out=out)
+
+
+def test_garbage_inside_step(tmp_path, small_ifc):
+    text = small_ifc.read_text(encoding="latin-1")
+    i = text.index("DATA;") + 5
+    bad = tmp_path / "garbled.ifc"
+    bad.write_text(text[:i] + "\n#1=IFCWALL(((((;\n" + text[i:], encoding="latin-1")
+    out = tmp_path / "m.json"
+    res = run(["compile", bad, "-o", out])
+    # ifcopenshell may skip an unparsable line; either a clean error or a map, never a traceback
+    assert res.exception is None or isinstance(res.exception, SystemExit)
+    if res.exit_code:
+        assert_clean_error(res, "garbled.ifc", out=out)
+
+
+def test_no_climbable_panel_unless_allowed(tmp_path, real_dir):
+    model = real_dir / "revit2026_wall_door_column_ifc4x3.ifc"
+    out = tmp_path / "m.json"
+    assert_clean_error(run(["compile", model, "-o", out]), "no climbable panel", "--allow-empty", out=out)
+    res = run(["compile", model, "-o", out, "--allow-empty", "-q"])
+    assert res.exit_code == 0 and out.exists()
+
+
+def test_bad_rules_file(tmp_path, small_ifc):
+    rules = tmp_path / "r.toml"
+    rules.write_text("frame_classes = 3\n")
+    out = tmp_path / "m.json"
+    assert_clean_error(run(["compile", small_ifc, "-o", out, "--rules", rules]), "r.toml", "frame_classes", out=out)
+    rules.write_text("[[rule]]\nselect = 'IfcWall'\nrole = 'climb'\n")
+    assert_clean_error(run(["compile", small_ifc, "-o", out, "--rules", rules]), "role", out=out)
+    rules.write_text("not toml = = =\n")
+    assert_clean_error(run(["compile", small_ifc, "-o", out, "--rules", rules]), "not valid TOML", out=out)
+
+
+def test_output_folder_missing(tmp_path, small_ifc):
+    out = tmp_path / "no" / "such" / "m.json"
+    assert_clean_error(run(["compile", small_ifc, "-o", out]), "does not exist")
+
+
+def test_default_output_beside_input_and_summary(tmp_path, small_ifc):
+    import shutil
+
+    model = tmp_path / "model.ifc"
+    shutil.copy(small_ifc, model)
+    res = run(["compile", model])
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "model.map.json").exists()
+    assert "12 walls" in res.output and "31 frames" in res.output and "stages:" in res.output
+    res = run(["compile", model, "-q"])
+    assert res.exit_code == 0 and res.output == ""
+
+
+def test_report_json(tmp_path, small_ifc):
+    import json
+
+    rep = tmp_path / "r.json"
+    res = run(["compile", small_ifc, "-o", tmp_path / "m.json", "--report", rep, "-q"])
+    assert res.exit_code == 0
+    r = json.loads(rep.read_text())
+    assert r["counts"]["walls"] == 12 and r["counts"]["frames"] == 31
+    assert set(r["stages"]) >= {"load", "classify", "geometry", "walls", "markers", "frames", "assemble"}
+    assert 0 < sum(r["stages"].values()) <= r["total_seconds"]
+    assert all("guid" in w and "message" in w for w in r["warnings"])
