@@ -15,7 +15,40 @@ import click
 from .errors import BimclimbError
 
 
+#: subcommands that live in their own modules, imported only when used (``--help`` stays
+#: instant): name -> "module:attribute".  A module that is not there yet is left out.
+LAZY_COMMANDS = {
+    "export": "bimclimb.commands.export:export_cmd",
+    "info": "bimclimb.commands.info:info_cmd",
+    "validate": "bimclimb.commands.validate:validate_cmd",
+    "view": "bimclimb.commands.view:view_cmd",
+    "markers": "bimclimb.commands.markers:markers_cmd",
+    "localize": "bimclimb.commands.localize:localize_cmd",
+    "render": "bimclimb.commands.render:render_cmd",
+}
+
+
 class _Group(click.Group):
+    def list_commands(self, ctx):
+        names = set(super().list_commands(ctx))
+        names |= {n for n in LAZY_COMMANDS if self.get_command(ctx, n) is not None}
+        return sorted(names)
+
+    def get_command(self, ctx, name):
+        cmd = super().get_command(ctx, name)
+        if cmd is not None or name not in LAZY_COMMANDS:
+            return cmd
+        import importlib
+
+        module, attr = LAZY_COMMANDS[name].split(":")
+        try:
+            mod = importlib.import_module(module)
+        except ModuleNotFoundError as exc:
+            if exc.name == module:
+                return None
+            raise
+        return getattr(mod, attr)
+
     def invoke(self, ctx):
         try:
             return super().invoke(ctx)
