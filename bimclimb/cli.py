@@ -76,12 +76,14 @@ def main() -> None:
 @click.option("--frames", "frame_sel", multiple=True, metavar="SELECTOR", help="... are frames; repeatable")
 @click.option("--envelopes", "env_sel", multiple=True, metavar="SELECTOR", help="... are enveloped obstacles; repeatable")
 @click.option("--ignore", "ignore_sel", multiple=True, metavar="SELECTOR", help="... are left out; repeatable")
+@click.option("--mcap", "mcap_path", type=click.Path(path_type=Path, dir_okay=False),
+              help="also write the map as MCAP for Foxglove (scene, marker frames, the map itself)")
 @click.option("--allow-empty", is_flag=True, help="write a map even when no climbable panel is found")
 @click.option("--report", "report_path", type=click.Path(path_type=Path, dir_okay=False),
               help="write counts, warnings and stage times as JSON")
 @click.option("-q", "--quiet", is_flag=True, help="no summary on stderr")
 def compile_cmd(model, output, rules_path, panels_under, wall_sel, frame_sel, env_sel, ignore_sel,
-                allow_empty, report_path, quiet):
+                mcap_path, allow_empty, report_path, quiet):
     """Compile an IFC MODEL into a climbing map (walls, markers, frames)."""
     from .compiler.pipeline import compile_model
     from .io import write_atomic, write_map
@@ -104,6 +106,10 @@ def compile_cmd(model, output, rules_path, panels_under, wall_sel, frame_sel, en
     report = result.report.model_copy(update={"total_seconds": round(time.perf_counter() - t0, 6)})
     if report_path:
         write_atomic(report_path, report.model_dump_json(indent=1) + "\n")
+    if mcap_path:
+        from .mcap_export import write_mcap
+
+        write_mcap(result.map, mcap_path)
     if not quiet:
         click.echo(f"{model} -> {output}", err=True)
         for line in report.summary_lines():

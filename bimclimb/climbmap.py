@@ -12,7 +12,6 @@ version is refused.
 from __future__ import annotations
 
 import json
-import re
 import warnings
 from typing import Annotated, Any, Literal
 
@@ -21,7 +20,10 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from .errors import MapFormatError
 
 SCHEMA_VERSION = "1.0.0"
-_NUMBER_LIST = re.compile(r"\[\s*(-?[0-9][-0-9.eE+,\s]*?)\s*\]")
+
+
+def _compact(value: Any) -> str:
+    return json.dumps(value, separators=(", ", ": "), ensure_ascii=False)
 
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3, description="[x, y, z] in metres")]
 Matrix4 = Annotated[
@@ -119,9 +121,27 @@ class ClimbingMap(_Model):
     frames: list[Frame]
 
     def to_json(self) -> str:
-        """Deterministic JSON text (same map, same bytes); lists of numbers on one line."""
-        text = json.dumps(self.model_dump(mode="json", by_alias=True), indent=1, ensure_ascii=False)
-        return _NUMBER_LIST.sub(lambda m: "[" + ", ".join(x.strip() for x in m.group(1).split(",")) + "]", text) + "\n"
+        """Deterministic JSON text (same map, same bytes): one wall, marker or frame per line,
+        so two maps of one building diff line by line."""
+        data = self.model_dump(mode="json", by_alias=True)
+        lines = ["{"]
+        keys = list(data)
+        for k, key in enumerate(keys):
+            value = data[key]
+            comma = "," if k < len(keys) - 1 else ""
+            if isinstance(value, list):
+                if not value:
+                    lines.append(f" {json.dumps(key)}: []{comma}")
+                    continue
+                lines.append(f" {json.dumps(key)}: [")
+                entries = [_compact(e) for e in value]
+                lines.extend(f"  {e}," for e in entries[:-1])
+                lines.append(f"  {entries[-1]}")
+                lines.append(f" ]{comma}")
+            else:
+                lines.append(f" {json.dumps(key)}: {_compact(value)}{comma}")
+        lines.append("}")
+        return "\n".join(lines) + "\n"
 
 
 def json_schema() -> dict[str, Any]:

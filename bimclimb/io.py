@@ -13,7 +13,9 @@ from .errors import InputError, MapFormatError
 
 def write_atomic(path: str | Path, data: str | bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file in the same folder and
-    ``os.replace``: readers see the old file or the whole new one, never half of it."""
+    ``os.replace``: readers see the old file or the whole new one, never half of it, and a
+    failure leaves no partial file behind.  (No fsync: that guards against power loss, not
+    against readers, and costs more than compiling a small model.)"""
     path = Path(path)
     directory = path.parent if str(path.parent) else Path(".")
     if not directory.is_dir():
@@ -23,8 +25,6 @@ def write_atomic(path: str | Path, data: str | bytes) -> None:
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(raw)
-            fh.flush()
-            os.fsync(fh.fileno())
         os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     except BaseException:

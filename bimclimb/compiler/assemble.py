@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..climbmap import ClimbingMap, Frame, Marker, Source, Wall
+from ..climbmap import SCHEMA_VERSION, ClimbingMap, Frame, Marker, Source, Wall
 from .frames import FrameOut
 from .markers import MarkerOut
 from .walls import WallPart
@@ -64,7 +64,7 @@ def assemble(source: Source, walls: list[WallPart], markers: list[MarkerOut], fr
         )
         by_wall.setdefault(wall_id, []).append(m.spec.marker_id)
         marker_models.append(
-            Marker(
+            Marker.model_construct(
                 id=m.spec.marker_id,
                 dictionary=m.spec.dictionary,
                 size=round(m.size, DIGITS),
@@ -79,7 +79,7 @@ def assemble(source: Source, walls: list[WallPart], markers: list[MarkerOut], fr
             )
         )
     wall_models = [
-        Wall(
+        Wall.model_construct(
             id=i,
             guid=w.info.guid,
             part=w.part,
@@ -97,21 +97,29 @@ def assemble(source: Source, walls: list[WallPart], markers: list[MarkerOut], fr
         for i, w in enumerate(walls)
     ]
     frames = sorted(frames, key=lambda f: (f.kind, f.info.guid))
-    frame_models = []
-    for i, f in enumerate(frames):
-        p0, p1 = canonical_ends(f.cylinder.p0, f.cylinder.p1)
-        frame_models.append(
-            Frame(
-                id=i,
-                guid=f.info.guid,
-                name=f.info.name,
-                ifc_class=f.info.ifc_class,
-                kind=f.kind,
-                storey=f.info.storey,
-                p0=_r(p0),
-                p1=_r(p1),
-                radius=round(float(f.cylinder.radius), DIGITS),
-                exact=f.cylinder.exact,
-            )
+    ends = [canonical_ends(f.cylinder.p0, f.cylinder.p1) for f in frames]
+    # round every end and radius in one call each (thousands of members)
+    p0s = _r(np.array([e[0] for e in ends]).reshape(-1, 3))
+    p1s = _r(np.array([e[1] for e in ends]).reshape(-1, 3))
+    radii = _r(np.array([f.cylinder.radius for f in frames], dtype=float))
+    frame_models = [
+        Frame.model_construct(
+            id=i,
+            guid=f.info.guid,
+            name=f.info.name,
+            ifc_class=f.info.ifc_class,
+            kind=f.kind,
+            storey=f.info.storey,
+            p0=p0s[i],
+            p1=p1s[i],
+            radius=radii[i],
+            exact=f.cylinder.exact,
         )
-    return ClimbingMap(source=source, walls=wall_models, markers=marker_models, frames=frame_models)
+        for i, f in enumerate(frames)
+    ]
+    # the stage outputs are typed and checked already: build the models without
+    # re-validating thousands of entries (tests validate compiled maps against the schema)
+    return ClimbingMap.model_construct(
+        schema_version=SCHEMA_VERSION, units="m", frame="world",
+        source=source, walls=wall_models, markers=marker_models, frames=frame_models,
+    )

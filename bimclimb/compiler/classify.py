@@ -80,8 +80,10 @@ def classify(model: LoadedModel, rules: Rules) -> Classification:
     role: dict[int, str] = {}
     container_of: dict[int, str] = {}
 
+    never = _subtypes(f, NEVER)
+
     def assign(el, r: str, container: str | None = None) -> None:
-        if el.id() in marker_ids or el.is_a() in NEVER or any(el.is_a(c) for c in NEVER):
+        if el.id() in marker_ids or el.is_a() in never:
             return
         role[el.id()] = r
         if container:
@@ -93,13 +95,17 @@ def classify(model: LoadedModel, rules: Rules) -> Classification:
     for cls in rules.envelope_classes:
         for el in _by_type(f, cls):
             assign(el, "envelope")
+    def container_guid(el) -> str | None:
+        agg = storeys.parent.get(el.id())
+        return agg.GlobalId if agg is not None and agg.is_a("IfcElement") else None
+
     for el in _by_type(f, "IfcPlate"):
         ptype = uel.get_predefined_type(el)
         if ptype and ptype in rules.panel_predefined_types:
-            assign(el, "wall", _container_guid(el))
+            assign(el, "wall", container_guid(el))
     for cls in rules.panel_containers:
         for host in _by_type(f, cls):
-            parts = [p for p in uel.get_decomposition(host) if p.is_a("IfcElement")]
+            parts = [p for p in storeys.parts(host) if p.is_a("IfcElement")]
             if not parts:
                 if rules.body_walls and host.Representation is not None and _has_body(host):
                     assign(host, "body_wall")
@@ -122,7 +128,7 @@ def classify(model: LoadedModel, rules: Rules) -> Classification:
             if r.role == "ignore":
                 role.pop(el.id(), None)
             else:
-                assign(el, r.role, _container_guid(el))
+                assign(el, r.role, container_guid(el))
 
     groups: dict[str, list[ElementInfo]] = {"wall": [], "body_wall": [], "frame": [], "envelope": []}
     for step_id, r in role.items():
@@ -140,7 +146,7 @@ def classify(model: LoadedModel, rules: Rules) -> Classification:
     for el in f.by_type("IfcElement"):
         if el.id() not in selected:
             ignored[el.is_a()] = ignored.get(el.is_a(), 0) + 1
-            if not el.is_a("IfcFeatureElement") and el.ObjectPlacement is not None and uel.get_aggregate(el) is None:
+            if not el.is_a("IfcFeatureElement") and el.ObjectPlacement is not None and el.id() not in storeys.parent:
                 context.append(el.id())
     context += [s.id() for s in f.by_type("IfcSpace") if s.ObjectPlacement is not None]
     step = max(1, len(context) // CONTEXT_SAMPLES)
@@ -158,6 +164,24 @@ def classify(model: LoadedModel, rules: Rules) -> Classification:
     )
 
 
+def _subtypes(f: ifcopenshell.file, classes) -> set[str]:
+    """Names of ``classes`` and all their subtypes in the file's schema."""
+    schema = ifcopenshell.schema_by_name(f.schema_identifier)
+    out: set[str] = set()
+
+    def walk(decl) -> None:
+        out.add(decl.name())
+        for sub in decl.subtypes():
+            walk(sub)
+
+    for cls in classes:
+        try:
+            walk(schema.declaration_by_name(cls))
+        except Exception:
+            continue
+    return out
+
+
 def _by_type(f: ifcopenshell.file, cls: str):
     try:
         return f.by_type(cls)
@@ -172,18 +196,34 @@ def _has_body(el) -> bool:
     return False
 
 
-def _container_guid(el) -> str | None:
-    agg = uel.get_aggregate(el)
-    return agg.GlobalId if agg is not None and agg.is_a("IfcElement") else None
-
-
 class _StoreyLookup:
     """Storey name of an element, through its aggregate when it is a part (curtain-wall
-    parts are never contained in a storey directly)."""
+    parts are never contained in a storey directly) and through the spatial tree when it
+    is contained in a space.  The containment and aggregation relations are read once."""
 
     def __init__(self, f: ifcopenshell.file):
-        self.f = f
+        self.container: dict[int, object] = {}
+        for rel in f.by_type("IfcRelContainedInSpatialStructure"):
+            for el in rel.RelatedElements:
+                self.container.setdefault(el.id(), rel.RelatingStructure)
+        self.parent: dict[int, object] = {}
+        self.children: dict[int, list] = {}
+        for rel in f.by_type("IfcRelAggregates"):
+            whole = rel.RelatingObject
+            for el in rel.RelatedObjects:
+                self.parent[el.id()] = whole
+                self.children.setdefault(whole.id(), []).append(el)
         self.cache: dict[int, str | None] = {}
+
+    def parts(self, whole) -> list:
+        """Every part aggregated by ``whole``, at any depth (depth first, by step id)."""
+        out = []
+        stack = sorted(self.children.get(whole.id(), ()), key=lambda e: -e.id())
+        while stack:
+            el = stack.pop()
+            out.append(el)
+            stack.extend(sorted(self.children.get(el.id(), ()), key=lambda e: -e.id()))
+        return out
 
     def __call__(self, el) -> str | None:
         key = el.id()
@@ -191,18 +231,15 @@ class _StoreyLookup:
             return self.cache[key]
         value = None
         node = el
-        for _ in range(16):
-            container = uel.get_container(node)
-            if container is not None:
-                value = container.Name if container.is_a("IfcBuildingStorey") else value
-                if value is None:
-                    st = uel.get_container(node, ifc_class="IfcBuildingStorey")
-                    value = st.Name if st is not None else None
+        for _ in range(32):
+            nid = node.id()
+            if node.is_a("IfcBuildingStorey"):
+                value = node.Name
                 break
-            agg = uel.get_aggregate(node)
-            if agg is None or not agg.is_a("IfcElement"):
+            nxt = self.container.get(nid) or self.parent.get(nid)
+            if nxt is None:
                 break
-            node = agg
+            node = nxt
         self.cache[key] = value
         return value
 

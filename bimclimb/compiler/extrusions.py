@@ -13,6 +13,7 @@ Length contract: ``ifc_length * unit_scale = metres``.
 
 from __future__ import annotations
 
+import hashlib
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -49,64 +50,113 @@ class Prism:
         local[k:, 2] = self.depth
         return local @ self.matrix[:3, :3].T + self.matrix[:3, 3]
 
+    @property
+    def centroid(self) -> np.ndarray:
+        """Mean of the vertices, world ``(3,)``."""
+        c = self.profile.mean(axis=0)
+        return self.matrix[:3, :3] @ np.array([c[0], c[1], 0.5 * self.depth]) + self.matrix[:3, 3]
+
 
 class _Unsupported(Exception):
     pass
 
 
+class _Attrs:
+    """Positional attribute access (``entity[i]``, about 2.5x faster than ``getattr`` in
+    ifcopenshell 0.9), with the index of each (class, attribute) looked up once."""
+
+    def __init__(self, model_file: ifcopenshell.file):
+        self.schema = ifcopenshell.schema_by_name(model_file.schema_identifier)
+        self.index: dict[tuple[str, str], int] = {}
+
+    def __call__(self, entity, name: str):
+        key = (entity.is_a(), name)
+        i = self.index.get(key)
+        if i is None:
+            i = self.index[key] = self.schema.declaration_by_name(key[0]).attribute_index(name)
+        return entity[i]
+
+
 class PlacementResolver:
-    """World matrices of ``IfcLocalPlacement`` chains, each placement computed once."""
+    """World matrices of ``IfcLocalPlacement`` chains and of axis placements, each entity
+    computed once (placements, directions and points are shared across elements)."""
 
     def __init__(self, unit_scale: float):
         self.scale = unit_scale
         self.cache: dict[int, np.ndarray] = {}
+        self.axes: dict[int, np.ndarray] = {}
 
     def __call__(self, placement) -> np.ndarray:
         if placement is None:
-            return np.eye(4)
+            return _EYE
         key = placement.id()
         hit = self.cache.get(key)
         if hit is not None:
             return hit
-        if not placement.is_a("IfcLocalPlacement"):
+        if placement.is_a() != "IfcLocalPlacement":
             raise _Unsupported(placement.is_a())
-        parent = self(placement.PlacementRelTo)
-        m = parent @ axis2placement(placement.RelativePlacement, self.scale)
+        # IfcLocalPlacement (PlacementRelTo, RelativePlacement), by position
+        parent = self(placement[0])
+        m = parent @ self.axis(placement[1])
         self.cache[key] = m
         return m
 
+    def axis(self, p) -> np.ndarray:
+        """4x4 of an IfcAxis2Placement3D / 2D, cached by entity."""
+        if p is None:
+            return _EYE
+        key = p.id()
+        hit = self.axes.get(key)
+        if hit is None:
+            hit = self.axes[key] = axis2placement(p, self.scale)
+        return hit
 
-def _unit(v: Sequence[float]) -> np.ndarray:
-    a = np.array(v, dtype=float)
-    n = math.sqrt(float(a @ a))
+
+_EYE = np.eye(4)
+_EYE.setflags(write=False)
+
+
+def _unit(v: Sequence[float]) -> tuple[float, float, float]:
+    x, y, z = (tuple(v) + (0.0, 0.0, 0.0))[:3]
+    n = math.sqrt(x * x + y * y + z * z)
     if n == 0:
         raise _Unsupported("zero direction")
-    return a / n
+    return x / n, y / n, z / n
 
 
 def axis2placement(p, scale: float) -> np.ndarray:
-    """4x4 of an IfcAxis2Placement3D / 2D (location scaled to metres)."""
-    m = np.eye(4)
+    """4x4 of an IfcAxis2Placement3D / 2D (location scaled to metres), in plain floats.
+
+    Attributes are read by position (the same in IFC2X3, IFC4 and IFC4X3):
+    IfcAxis2Placement3D (Location, Axis, RefDirection), IfcAxis2Placement2D (Location,
+    RefDirection), IfcCartesianPoint (Coordinates), IfcDirection (DirectionRatios)."""
     if p is None:
+        return np.eye(4)
+    cls = p.is_a()
+    location = p[0]
+    loc = tuple(location[0]) if location is not None else (0.0, 0.0, 0.0)
+    if cls == "IfcAxis2Placement3D":
+        axis, ref = p[1], p[2]
+        zx, zy, zz = _unit(axis[0]) if axis is not None else (0.0, 0.0, 1.0)
+        xx, xy, xz = _unit(ref[0]) if ref is not None else (1.0, 0.0, 0.0)
+        dot = xx * zx + xy * zy + xz * zz
+        if abs(dot) > 1 - 1e-12:  # degenerate RefDirection: fall back to a default X
+            xx, xy, xz = (1.0, 0.0, 0.0) if abs(zx) < 0.9 else (0.0, 1.0, 0.0)
+            dot = xx * zx + xy * zy + xz * zz
+        xx, xy, xz = _unit((xx - dot * zx, xy - dot * zy, xz - dot * zz))
+        yx, yy, yz = zy * xz - zz * xy, zz * xx - zx * xz, zx * xy - zy * xx
+        lx, ly, lz = (loc + (0.0, 0.0, 0.0))[:3]
+        return np.array(
+            [[xx, yx, zx, lx * scale], [xy, yy, zy, ly * scale], [xz, yz, zz, lz * scale], [0.0, 0.0, 0.0, 1.0]]
+        )
+    if cls == "IfcAxis2Placement2D":
+        ref = p[1]
+        xx, xy, _ = _unit(tuple(ref[0])[:2]) if ref is not None else (1.0, 0.0, 0.0)
+        m = np.eye(4)
+        m[0, 0], m[1, 0], m[0, 1], m[1, 1] = xx, xy, -xy, xx
+        m[0, 3], m[1, 3] = loc[0] * scale, loc[1] * scale
         return m
-    loc = p.Location.Coordinates if p.Location is not None else (0.0, 0.0, 0.0)
-    if p.is_a("IfcAxis2Placement3D"):
-        z = _unit(p.Axis.DirectionRatios) if p.Axis is not None else np.array([0.0, 0.0, 1.0])
-        x = _unit(p.RefDirection.DirectionRatios) if p.RefDirection is not None else np.array([1.0, 0.0, 0.0])
-        if abs(x @ z) > 1 - 1e-12:  # degenerate RefDirection: IFC falls back to a default X
-            x = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-        x = _unit(x - (x @ z) * z)
-        y = np.cross(z, x)
-        m[:3, 0], m[:3, 1], m[:3, 2] = x, y, z
-        m[:3, 3] = np.array(loc[:3], dtype=float) * scale
-        return m
-    if p.is_a("IfcAxis2Placement2D"):
-        x = _unit(tuple(p.RefDirection.DirectionRatios)[:2]) if p.RefDirection is not None else np.array([1.0, 0.0])
-        m[:2, 0] = x
-        m[:2, 1] = (-x[1], x[0])
-        m[:2, 3] = np.array(loc[:2], dtype=float) * scale
-        return m
-    raise _Unsupported(p.is_a())
+    raise _Unsupported(cls)
 
 
 def _profile_points(profile, scale: float) -> tuple[np.ndarray, float | None, str]:
@@ -152,7 +202,9 @@ def _profile_points(profile, scale: float) -> tuple[np.ndarray, float | None, st
     pts = pts @ P[:2, :2].T + P[:2, 3]
     if radius is None:
         pts = drop_collinear(pts)  # as the mesh path merges collinear side faces
-    return pts, radius, f"p{profile.id()}"
+    # keyed by value, so equal profiles of distinct entities share their analysis
+    key = hashlib.blake2b(np.round(pts, 12).tobytes() + repr(radius).encode(), digest_size=12).hexdigest()
+    return pts, radius, key
 
 
 def _simple_polygon(pts: np.ndarray) -> bool:
@@ -167,73 +219,118 @@ def _cto3d(op, scale: float) -> np.ndarray:
         raise _Unsupported(op.is_a())
     if op.Scale not in (None, 1.0):
         raise _Unsupported("scaled mapped item")
-    x = _unit(op.Axis1.DirectionRatios) if op.Axis1 is not None else np.array([1.0, 0.0, 0.0])
-    z = _unit(op.Axis3.DirectionRatios) if op.Axis3 is not None else np.array([0.0, 0.0, 1.0])
+    x = np.array(_unit(op.Axis1.DirectionRatios) if op.Axis1 is not None else (1.0, 0.0, 0.0))
+    z = np.array(_unit(op.Axis3.DirectionRatios) if op.Axis3 is not None else (0.0, 0.0, 1.0))
     if op.Axis2 is not None:
-        y = _unit(op.Axis2.DirectionRatios)
+        y = np.array(_unit(op.Axis2.DirectionRatios))
         if abs(np.cross(z, x) @ y - 1) > 1e-9:
             raise _Unsupported("non-orthonormal or mirrored mapped item")
-    x = _unit(x - (x @ z) * z)
+    x = np.array(_unit(x - (x @ z) * z))
     m = np.eye(4)
     m[:3, 0], m[:3, 1], m[:3, 2] = x, np.cross(z, x), z
     m[:3, 3] = np.array(op.LocalOrigin.Coordinates[:3], dtype=float) * scale
     return m
 
 
-def _body_item(product, scale: float):
-    reps = [
-        r
-        for r in product.Representation.Representations
-        if r.RepresentationIdentifier == "Body" and r.Items
-    ]
-    if len(reps) != 1 or len(reps[0].Items) != 1:
-        raise _Unsupported("body is not one item")
-    item = reps[0].Items[0]
-    mapped = np.eye(4)
-    if item.is_a("IfcMappedItem"):
-        source = item.MappingSource
-        inner = source.MappedRepresentation
-        if len(inner.Items) != 1:
-            raise _Unsupported("mapped body is not one item")
-        origin = source.MappingOrigin
-        if not origin.is_a("IfcAxis2Placement3D"):
-            raise _Unsupported("2D mapping origin")
-        return inner.Items[0], _cto3d(item.MappingTarget, scale) @ axis2placement(origin, scale)
-    return item, mapped
+class PrismReader:
+    """Reads right prisms from IFC parameters; caches profiles, placements and directions."""
+
+    def __init__(self, model_file: ifcopenshell.file, unit_scale: float):
+        self.scale = unit_scale
+        self.placements = PlacementResolver(unit_scale)
+        self.attr = _Attrs(model_file)
+        self.profiles: dict[int, tuple] = {}
+        self.mapped: dict[int, tuple] = {}
+        self.with_features = _elements_with_features(model_file)
+
+    def _body_item(self, product):
+        a = self.attr
+        reps = [r for r in a(a(product, "Representation"), "Representations")
+                if a(r, "RepresentationIdentifier") == "Body" and a(r, "Items")]
+        if len(reps) != 1:
+            raise _Unsupported("not one body representation")
+        items = a(reps[0], "Items")
+        if len(items) != 1:
+            raise _Unsupported("body is not one item")
+        item = items[0]
+        if item.is_a() != "IfcMappedItem":
+            return item, None
+        key = item.id()
+        hit = self.mapped.get(key)
+        if hit is None:
+            source = item.MappingSource
+            inner = source.MappedRepresentation
+            if len(inner.Items) != 1:
+                raise _Unsupported("mapped body is not one item")
+            origin = source.MappingOrigin
+            if not origin.is_a("IfcAxis2Placement3D"):
+                raise _Unsupported("2D mapping origin")
+            hit = self.mapped[key] = (inner.Items[0], _cto3d(item.MappingTarget, self.scale) @ axis2placement(origin, self.scale))
+        return hit
+
+    def _profile(self, profile):
+        key = profile.id()
+        hit = self.profiles.get(key)
+        if hit is None:
+            try:
+                hit = _profile_points(profile, self.scale)
+            except _Unsupported as exc:
+                hit = exc
+            self.profiles[key] = hit
+        if isinstance(hit, Exception):
+            raise hit
+        return hit
+
+    def __call__(self, product) -> Prism:
+        """The right prism of ``product``'s body, or :class:`_Unsupported`."""
+        if product.id() in self.with_features:
+            raise _Unsupported("openings or projections")
+        a = self.attr
+        item, mapped = self._body_item(product)
+        if item.is_a() != "IfcExtrudedAreaSolid":
+            raise _Unsupported(item.is_a())
+        direction = a(item, "ExtrudedDirection")
+        dkey = direction.id()
+        d = self.placements.axes.get(-dkey)
+        if d is None:
+            d = self.placements.axes[-dkey] = np.array(_unit(direction.DirectionRatios))
+        if abs(d[2] - 1.0) > 1e-12:
+            raise _Unsupported("oblique extrusion")
+        depth = float(a(item, "Depth")) * self.scale
+        if depth <= 0:
+            raise _Unsupported("zero depth")
+        pts, radius, pkey = self._profile(a(item, "SweptArea"))
+        placement = self.placements(a(product, "ObjectPlacement"))
+        solid = self.placements.axis(a(item, "Position"))
+        matrix = placement @ solid if mapped is None else placement @ mapped @ solid
+        return Prism(key=f"{pkey}/{depth:.12g}", placement=placement, matrix=matrix, profile=pts, depth=depth, radius=radius)
 
 
-def read_prism(product, placements: PlacementResolver) -> Prism:
-    """The right prism of ``product``'s body, or :class:`_Unsupported`."""
-    if getattr(product, "HasOpenings", None):
-        raise _Unsupported("openings")
-    if getattr(product, "HasProjections", None):
-        raise _Unsupported("projections")
-    item, mapped = _body_item(product, placements.scale)
-    if not item.is_a("IfcExtrudedAreaSolid") or item.is_a("IfcExtrudedAreaSolidTapered"):
-        raise _Unsupported(item.is_a())
-    d = _unit(item.ExtrudedDirection.DirectionRatios)
-    if abs(d[2] - 1.0) > 1e-12:
-        raise _Unsupported("oblique extrusion")
-    depth = float(item.Depth) * placements.scale
-    if depth <= 0:
-        raise _Unsupported("zero depth")
-    pts, radius, pkey = _profile_points(item.SweptArea, placements.scale)
-    placement = placements(product.ObjectPlacement)
-    solid = axis2placement(item.Position, placements.scale) if item.Position is not None else np.eye(4)
-    matrix = placement @ mapped @ solid
-    return Prism(key=f"{pkey}/{depth!r}", placement=placement, matrix=matrix, profile=pts, depth=depth, radius=radius)
+def _elements_with_features(model_file: ifcopenshell.file) -> set[int]:
+    """Ids of elements voided by openings or carrying projections (their body is not the
+    plain extrusion)."""
+    out: set[int] = set()
+    for rel in model_file.by_type("IfcRelVoidsElement"):
+        out.add(rel.RelatingBuildingElement.id())
+    for cls in ("IfcRelProjectsElement",):
+        try:
+            for rel in model_file.by_type(cls):
+                out.add(rel.RelatingElement.id())
+        except RuntimeError:
+            pass
+    return out
 
 
 def read_prisms(
     model_file: ifcopenshell.file, elements: Sequence[ElementInfo], unit_scale: float
 ) -> dict[str, Prism]:
     """Prisms of every element of ``elements`` that is one right extrusion."""
-    placements = PlacementResolver(unit_scale)
+    reader = PrismReader(model_file, unit_scale)
     out: dict[str, Prism] = {}
     for e in elements:
         product = model_file.by_id(e.step_id)
         try:
-            out[e.guid] = read_prism(product, placements)
-        except (_Unsupported, AttributeError, TypeError, ValueError):
+            out[e.guid] = reader(product)
+        except (_Unsupported, AttributeError, TypeError, ValueError, RuntimeError):
             continue
     return out

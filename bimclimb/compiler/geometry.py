@@ -45,6 +45,11 @@ class Mesh:
         """World vertices ``(n, 3)``."""
         return self.local @ self.matrix[:3, :3].T + self.matrix[:3, 3]
 
+    @property
+    def centroid(self) -> np.ndarray:
+        """Mean of the vertices, world ``(3,)``."""
+        return self.matrix[:3, :3] @ self.local.mean(axis=0) + self.matrix[:3, 3]
+
 
 Shape = Mesh | Prism
 
@@ -106,7 +111,7 @@ def mesh_elements(
                 cache[key] = (v, fc)
             v, fc = cache[key]
             m = np.array(shape.transformation.matrix, dtype=np.float64).reshape(4, 4).T
-            if v.shape[0] and fc.shape[0]:
+            if v.shape[0] and fc.shape[0] and _has_area(v, fc):
                 try:
                     placement = placements(by_guid[shape.guid].ObjectPlacement)
                 except Exception:
@@ -122,15 +127,25 @@ def mesh_elements(
         log = log[len(log_before):]
     for e in elements:
         if e.guid not in meshes:
-            reason = _log_reason(log, e) or "the geometry kernel produced no shape"
+            reason = _log_reason(log, e) or "the geometry kernel produced no solid (empty or degenerate shape)"
             issues.append(Issue(e.guid, e.ifc_class, f"geometry failed: {reason}", "geometry-failed"))
     return meshes, issues
+
+
+def _has_area(v: np.ndarray, fc: np.ndarray) -> bool:
+    """False for a mesh whose triangles are all degenerate (a kernel's answer to a profile
+    it cannot sweep)."""
+    tri = v[fc]
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    return bool((np.einsum("ij,ij->i", cross, cross) > 1e-24).any())
 
 
 def _log_reason(log: str, e: ElementInfo) -> str | None:
     for line in log.splitlines():
         if e.guid in line or re.search(rf"#{e.step_id}\b", line):
-            text = line.strip()
+            # "[error] [GEO069] [2026-12-12 11:02:13] {guid} message" -> "message (GEO069)"
+            m = re.match(r"\s*\[(\w+)\]\s*\[(\w+)\]\s*\[[^\]]*\]\s*(\{[^}]*\})?\s*(.*)", line)
+            text = f"{m.group(4)} ({m.group(2)})" if m else line.strip()
             return text[:200]
     return None
 

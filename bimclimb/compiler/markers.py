@@ -12,10 +12,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import shapely
 
 from ..errors import ModelError
-from ..kernels.polygon import plane_basis
+from ..kernels.polygon import plane_basis, point_in_ring_2d
 from ..kernels.se3 import fit_rigid
 from ..kernels.tolerances import TOL
 from .classify import Issue, MarkerSpec
@@ -75,10 +74,7 @@ class _FaceIndex:
         self.entries = [(pi, fi, f) for pi, p in enumerate(panels) for fi, f in enumerate(p.faces)]
         if self.entries:
             cents = np.array([f.centroid for _, _, f in self.entries])
-            self.radius = max(
-                float(np.linalg.norm(np.vstack([o for o, _ in f.polygons]) - f.centroid, axis=1).max())
-                for _, _, f in self.entries
-            )
+            self.radius = max(f.radius for _, _, f in self.entries)
             self.tree = cKDTree(cents)
 
     def near(self, point: np.ndarray):
@@ -88,12 +84,14 @@ class _FaceIndex:
 
 
 def _inside(face, point: np.ndarray, margin: float) -> bool:
+    """The point projected on the face lies in one of its polygons (not in a hole)."""
     basis = plane_basis(face.normal)
     o = face.centroid
-    p2 = shapely.Point((point - o) @ basis.T)
+    p2 = (point - o) @ basis.T
     for outer, holes in face.polygons:
-        poly = shapely.Polygon((outer - o) @ basis.T, [(h - o) @ basis.T for h in holes])
-        if poly.buffer(margin).contains(p2):
+        if point_in_ring_2d(p2, (outer - o) @ basis.T, margin) and not any(
+            point_in_ring_2d(p2, (h - o) @ basis.T, -1.0) for h in holes
+        ):
             return True
     return False
 
@@ -161,7 +159,7 @@ def _order_corners(quad: np.ndarray, normal: np.ndarray, x_axis: np.ndarray) -> 
     edges = [quad[(i + 1) % 4] - quad[i] for i in range(4)]
     dirs = [e / np.linalg.norm(e) for e in edges]
     x = max(dirs, key=lambda d: d @ x)
-    y = np.cross(z, x)
+    y = np.array([z[1] * x[2] - z[2] * x[1], z[2] * x[0] - z[0] * x[2], z[0] * x[1] - z[1] * x[0]])
     c = quad.mean(axis=0)
     rel = quad - c
     u, v = rel @ x, rel @ y

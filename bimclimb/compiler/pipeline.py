@@ -79,7 +79,7 @@ def compile_model(
     panel_faces, wall_issues = extract_panel_faces(cls.panels + cls.body_walls, meshes, finder)
     issues += wall_issues
     clock.lap("walls")
-    markers, marker_issues = extract_markers(cls.markers, meshes, panel_faces, finder)
+    markers, marker_issues = extract_markers(cls.markers, meshes, panel_faces, LargeFaceFinder(convex=False))
     issues += marker_issues
     clock.lap("markers")
     frames, frame_issues = extract_frames(cls.frames, "frame", meshes)
@@ -123,13 +123,10 @@ def compile_model(
 
 
 def _building_centre(meshes, context: np.ndarray) -> np.ndarray:
-    """Mean of the bounding-box centres of every meshed element and of the placement origins
+    """Mean of the vertex centroids of every selected element and of the placement origins
     of a sample of the other building elements (walls, slabs, spaces): the side of a panel
     facing away from it is its exterior."""
-    centres = []
-    for shape in meshes.values():
-        v = shape.vertices
-        centres.append(0.5 * (v.min(axis=0) + v.max(axis=0)))
+    centres = [shape.centroid for shape in meshes.values()]
     centres.extend(context)
     if not centres:
         return np.zeros(3)

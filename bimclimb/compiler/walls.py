@@ -29,6 +29,11 @@ class FaceCandidate:
     polygons: tuple[tuple[np.ndarray, tuple[np.ndarray, ...]], ...]  # (outer (k,3), holes)
     area: float
     centroid: np.ndarray  # (3,)
+    #: the face split into convex polygons (CCW about normal) with their areas
+    parts: tuple[tuple[np.ndarray, float], ...] = ()
+    holes: int = 0
+    #: largest distance of an outer vertex from the centroid (m)
+    radius: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -116,38 +121,64 @@ def _prism_local_faces(prism: Prism) -> list[_LocalFace]:
     return faces
 
 
-def _to_world(face: _LocalFace, matrix: np.ndarray) -> FaceCandidate:
-    n_local, offset, polys, _ = face
+def _convex_local(face: _LocalFace) -> tuple[tuple[np.ndarray, float], ...]:
+    """Convex parts of a local face, with areas (a rigid placement keeps both)."""
+    n_local, _, polys, _ = face
+    return tuple(
+        (part, polygon_area(part)) for outer, holes in polys for part in convex_parts(outer, list(holes), n_local)
+    )
+
+
+def _face_extent(face: _LocalFace) -> tuple[np.ndarray, float, int]:
+    """(centroid of the outer vertices, their largest distance from it, number of holes)
+    of a local face; a rigid placement keeps the last two."""
+    allpts = np.vstack([outer for outer, _ in face[2]])
+    c = allpts.mean(axis=0)
+    return c, float(np.sqrt(((allpts - c) ** 2).sum(axis=1).max())), sum(len(h) for _, h in face[2])
+
+
+def _to_world(face: _LocalFace, matrix: np.ndarray, parts=(), extent=None) -> FaceCandidate:
+    n_local, offset, polys, area = face
+    c_local, radius, holes = extent if extent is not None else _face_extent(face)
     R = matrix[:3, :3]
     t = matrix[:3, 3]
     n = R @ n_local
-    world = tuple((outer @ R.T + t, tuple(h @ R.T + t for h in holes)) for outer, holes in polys)
-    allpts = np.vstack([p[0] for p in world])
+    RT = R.T
+    world = tuple((outer @ RT + t, tuple(h @ RT + t for h in hs)) for outer, hs in polys)
     return FaceCandidate(
         normal=n,
         offset=float(offset + n @ t),
         polygons=world,
-        area=float(sum(polygon_area(p[0]) for p in world)),
-        centroid=allpts.mean(axis=0),
+        area=float(area),  # a rigid placement keeps areas
+        centroid=R @ c_local + t,
+        parts=tuple((p @ RT + t, a) for p, a in parts),
+        holes=holes,
+        radius=radius,
     )
 
 
 class LargeFaceFinder:
     """The two large faces of thin solids, analysed once per distinct local shape."""
 
-    def __init__(self):
+    def __init__(self, convex: bool = True):
         self.cache: dict[str, tuple] = {}
+        self.convex = convex  # also split the faces into convex parts (walls need them, markers not)
 
     def __call__(self, shape: Shape) -> tuple[LargeFaces | None, str | None]:
         key = ("p" if isinstance(shape, Prism) else "m") + shape.key
         if key not in self.cache:
             local = _prism_local_faces(shape) if isinstance(shape, Prism) else _mesh_local_faces(shape)
-            self.cache[key] = _pick_pair(local)
-        pair, reason = self.cache[key]
+            pair, reason = _pick_pair(local)
+            parts = (_convex_local(pair[0]), _convex_local(pair[1])) if pair is not None and self.convex else ((), ())
+            extents = (_face_extent(pair[0]), _face_extent(pair[1])) if pair is not None else None
+            self.cache[key] = (pair, reason, parts, extents)
+        pair, reason, parts, extents = self.cache[key]
         if pair is None:
             return None, reason
         a, b, thickness = pair
-        return LargeFaces((_to_world(a, shape.matrix), _to_world(b, shape.matrix)), float(thickness)), None
+        m = shape.matrix
+        faces = (_to_world(a, m, parts[0], extents[0]), _to_world(b, m, parts[1], extents[1]))
+        return LargeFaces(faces, float(thickness)), None
 
 
 def extract_panel_faces(
@@ -204,12 +235,10 @@ def choose_walls(
         part = 0
         for fi in chosen:
             face = pf.faces[fi]
-            for outer, holes in face.polygons:
-                if holes:
-                    issues.append(Issue(pf.info.guid, pf.info.ifc_class,
-                                        f"panel face has {len(holes)} hole(s): split around them", "holes"))
-                for poly in convex_parts(outer, list(holes), face.normal):
-                    walls.append(WallPart(pf.info, part, poly, face.normal, polygon_area(poly),
-                                          pf.thickness, side, pi, fi))
-                    part += 1
+            if face.holes:
+                issues.append(Issue(pf.info.guid, pf.info.ifc_class,
+                                    f"panel face has {face.holes} hole(s): split around them", "holes"))
+            for poly, area in face.parts:
+                walls.append(WallPart(pf.info, part, poly, face.normal, area, pf.thickness, side, pi, fi))
+                part += 1
     return walls, issues

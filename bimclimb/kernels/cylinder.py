@@ -28,7 +28,8 @@ class Cylinder:
     @property
     def axis(self) -> np.ndarray:
         d = self.p1 - self.p0
-        return d / np.linalg.norm(d)
+        n = np.linalg.norm(d)
+        return d / n if n > 0 else np.array([0.0, 0.0, 1.0])
 
     @property
     def length(self) -> float:
@@ -51,7 +52,9 @@ def min_enclosing_circle(points: np.ndarray) -> tuple[np.ndarray, float]:
     n = pts.shape[0]
     if n == 0:
         raise ValueError("no points")
-    order = np.random.default_rng(0).permutation(n)
+    # a fixed scrambled order (multiplicative hashing): Welzl's expected O(n) needs a
+    # shuffled input; a seeded RNG costs more than the whole circle for small n
+    order = np.argsort((np.arange(n, dtype=np.uint64) * np.uint64(2654435761)) % np.uint64(4294967291), kind="stable")
     P = [(float(x), float(y)) for x, y in pts[order]]
     hypot = math.hypot
     cx, cy = P[0]
@@ -229,7 +232,8 @@ def _refine(pts: np.ndarray, start: Cylinder) -> Cylinder:
 
     def direction(x: np.ndarray) -> np.ndarray:
         d = axis0 + x[0] * basis[0] + x[1] * basis[1]
-        return d / np.linalg.norm(d)
+        n = np.linalg.norm(d)
+        return d / n if n > 0 else np.array([0.0, 0.0, 1.0])
 
     def cost(x: np.ndarray) -> float:
         return cylinder_along(pts, direction(x)).volume

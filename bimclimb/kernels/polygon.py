@@ -177,10 +177,20 @@ def polygon_normal(polygon: np.ndarray) -> np.ndarray:
     return n / length if length > 0 else n
 
 
+def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of ``a, b: (n, 3)`` (several times faster than np.cross on
+    small arrays)."""
+    return np.stack(
+        [a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2], a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]],
+        axis=1,
+    )
+
+
 def polygon_area(polygon: np.ndarray) -> float:
     """Area of a planar polygon ``(k, 3)``."""
     p = np.asarray(polygon, dtype=float)
-    return 0.5 * float(np.linalg.norm(np.cross(p, np.roll(p, -1, axis=0)).sum(axis=0)))
+    q = np.concatenate([p[1:], p[:1]])
+    return 0.5 * float(np.linalg.norm(cross_rows(p, q).sum(axis=0)))
 
 
 def to_plane(polygon: np.ndarray, normal: np.ndarray, origin: np.ndarray | None = None) -> np.ndarray:
@@ -193,9 +203,9 @@ def to_plane(polygon: np.ndarray, normal: np.ndarray, origin: np.ndarray | None 
 def is_convex(polygon: np.ndarray, normal: np.ndarray, tol: float = TOL.collinear) -> bool:
     """True when the polygon ``(k, 3)`` turns left (about ``normal``) at every vertex."""
     p = np.asarray(polygon, dtype=float)
-    a = p - np.roll(p, 1, axis=0)
-    b = np.roll(p, -1, axis=0) - p
-    turn = np.cross(a, b) @ normal
+    a = p - np.concatenate([p[-1:], p[:-1]])
+    b = np.concatenate([p[1:], p[:1]]) - p
+    turn = cross_rows(a, b) @ normal
     scale = np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1)
     return bool((turn >= -tol * scale).all())
 
@@ -299,6 +309,25 @@ def point_in_convex(point: np.ndarray, polygon: np.ndarray, normal: np.ndarray, 
     ``polygon: (k, 3)`` (CCW about ``normal``), allowing ``margin`` metres outside."""
     p = np.asarray(polygon, dtype=float)
     edges = np.roll(p, -1, axis=0) - p
-    inward = np.cross(normal, edges)
+    inward = cross_rows(np.broadcast_to(normal, edges.shape), edges)
     inward /= np.linalg.norm(inward, axis=1, keepdims=True)
     return bool((((point - p) * inward).sum(axis=1) >= -margin).all())
+
+
+def point_in_ring_2d(point: np.ndarray, ring: np.ndarray, margin: float = 0.0) -> bool:
+    """True when ``point: (2,)`` is inside the closed ring ``ring: (k, 2)`` (any
+    orientation, concave allowed; even-odd rule) or within ``margin`` of its boundary."""
+    x, y = float(point[0]), float(point[1])
+    a = np.asarray(ring, dtype=float)
+    b = np.roll(a, -1, axis=0)
+    crosses = ((a[:, 1] > y) != (b[:, 1] > y)) & (
+        x < (b[:, 0] - a[:, 0]) * (y - a[:, 1]) / np.where(b[:, 1] != a[:, 1], b[:, 1] - a[:, 1], 1.0) + a[:, 0]
+    )
+    if int(crosses.sum()) % 2 == 1:
+        return True
+    if margin <= 0:
+        return False
+    e = b - a
+    t = np.clip(((x - a[:, 0]) * e[:, 0] + (y - a[:, 1]) * e[:, 1]) / np.maximum((e**2).sum(axis=1), 1e-300), 0.0, 1.0)
+    d2 = (a[:, 0] + t * e[:, 0] - x) ** 2 + (a[:, 1] + t * e[:, 1] - y) ** 2
+    return bool(d2.min() <= margin * margin)

@@ -1,0 +1,189 @@
+"""``bimclimb markers``: print marker sheets from a map, or place markers into a model.
+
+``bimclimb markers MAP.json --print -o SHEETS.pdf`` runs the default command ``print``
+(a first argument that is not a subcommand name is taken as the MAP of ``print``);
+``bimclimb markers place MODEL.ifc -o MODEL.markers.ifc`` writes markers into the BIM.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+DEFAULT_COMMAND = "print"
+
+
+class _MarkersGroup(click.Group):
+    """A group whose unknown first argument is the MAP of its default command."""
+
+    def parse_args(self, ctx, args):
+        if args and args[0] not in self.commands and args[0] not in ctx.help_option_names:
+            args = [DEFAULT_COMMAND, *args]
+        return super().parse_args(ctx, args)
+
+    def resolve_command(self, ctx, args):
+        name = args[0] if args else None
+        if name is not None and name not in self.commands:
+            return DEFAULT_COMMAND, self.commands[DEFAULT_COMMAND], args
+        return super().resolve_command(ctx, args)
+
+
+@click.group(
+    "markers",
+    cls=_MarkersGroup,
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+def markers_cmd() -> None:
+    """Print ArUco marker sheets from a map, or place markers into a model.
+
+    \b
+    Print (the default command; `print` may be left out):
+      bimclimb markers MAP.json --print -o SHEETS.pdf [--paper a4|letter]
+          [--csv PLACEMENT.csv] [--wall GUID_OR_ID ...] [--ids 3,7-12]
+          [--storey NAME] [--allow-empty] [--quiet-zone MODULES]
+    writes a vector PDF at true scale (print at 100 %, no fit to page) with,
+    for every marker, its id and dictionary, the panel it goes on, which face,
+    an UP arrow and the distances from its centre to the panel's left and bottom
+    edges as seen from the climbing side, plus a 100 mm ruler on every page.
+
+    \b
+    Place:
+      bimclimb markers place MODEL.ifc -o MODEL.markers.ifc
+          [--dictionary DICT_4X4_50] [--size 0.04] [--per-panel N | --spacing M]
+          [--margin M] [--side exterior|interior] [--walls GUID ...] [--start-id N]
+    adds marker elements (BIMClimb_Marker property set) to the model's
+    climbable panels; `bimclimb compile` then reads them back.
+
+    Run `bimclimb markers print --help` or `bimclimb markers place --help` for
+    every option.
+    """
+
+
+def _ids(ctx, param, value):
+    if value is None:
+        return None
+    from ..sheets import parse_ids
+
+    try:
+        return parse_ids(value)
+    except ValueError as exc:
+        raise click.BadParameter(f"{exc} (expected ids and ranges like 3,7-12)") from None
+
+
+@markers_cmd.command("print")
+@click.argument("map_path", metavar="MAP", type=click.Path(path_type=Path, dir_okay=False))
+@click.option("--print", "print_flag", is_flag=True, help="print marker sheets (the default action; accepted for clarity)")
+@click.option("-o", "--output", type=click.Path(path_type=Path, dir_okay=False),
+              help="PDF to write (default: MAP with .markers.pdf beside it)")
+@click.option("--paper", type=click.Choice(["a4", "letter"], case_sensitive=False), default="a4", show_default=True)
+@click.option("--csv", "csv_path", type=click.Path(path_type=Path, dir_okay=False),
+              help="also write the placement table as CSV for a survey crew")
+@click.option("--wall", "walls", multiple=True, metavar="GUID_OR_ID",
+              help="only markers on this panel (GlobalId), curtain wall (GlobalId) or wall id; repeatable")
+@click.option("--ids", callback=_ids, metavar="LIST", help="only these marker ids, e.g. 3,7-12")
+@click.option("--storey", metavar="NAME", help="only markers on walls of this storey (name, case-insensitive)")
+@click.option("--allow-empty", is_flag=True,
+              help="when no marker is selected, write a one-page sheet saying so (and a CSV header) and exit 0")
+@click.option("--quiet-zone", type=click.FloatRange(min=1.0), default=2.0, show_default=True, metavar="MODULES",
+              help="white margin around each marker, in modules (cells); at least 1")
+@click.option("-q", "--quiet", is_flag=True, help="no summary on stderr")
+def print_cmd(map_path, print_flag, output, paper, csv_path, walls, ids, storey, allow_empty, quiet_zone, quiet):
+    """Write printable marker sheets (PDF, true scale) for the markers of MAP.
+
+    Edges and "up" are as seen from the climbing side (the side the wall's
+    normal points to): up = world +Z projected on the panel (project +Y on a
+    horizontal panel), right = up x normal.  Distances run from the marker's
+    centre to the panel's outline, level (left/right) and plumb (bottom/top).
+    """
+    from ..io import read_map
+    from ..sheets import MarkerFilter, placement_table, write_csv, write_sheets
+
+    climbing_map = read_map(map_path)
+    flt = MarkerFilter(walls=tuple(walls), ids=ids, storey=storey)
+    rows = placement_table(climbing_map, flt, allow_empty=allow_empty)
+    output = output or _default_pdf(map_path)
+    pages = write_sheets(climbing_map, output, paper=paper.lower(), quiet_zone=quiet_zone,
+                         allow_empty=allow_empty, rows=rows)
+    if csv_path:
+        write_csv(rows, csv_path)
+    if not quiet:
+        click.echo(f"{map_path} -> {output}: {len(rows)} marker(s) on {pages} {paper.upper()} page(s)"
+                   + (f", table {csv_path}" if csv_path else ""), err=True)
+        click.echo("print at 100 % (actual size, no fit to page) and check the 100 mm ruler", err=True)
+
+
+def _default_pdf(map_path: Path) -> Path:
+    name = map_path.name
+    for suffix in (".map.json", ".json"):
+        if name.lower().endswith(suffix):
+            return map_path.with_name(name[: -len(suffix)] + ".markers.pdf")
+    return map_path.with_name(name + ".markers.pdf")
+
+
+def _dictionary(ctx, param, value):
+    from ..markers_dict import DICTIONARIES, canonical_name
+
+    canon = canonical_name(value)
+    if canon is None:
+        raise click.BadParameter(f"unknown dictionary {value!r} (valid: {', '.join(DICTIONARIES)})")
+    return canon
+
+
+def _size(ctx, param, value):
+    if value is not None and value > 1.0:
+        raise click.BadParameter(f"{value:g} m is not a marker size; sizes are in metres (e.g. 0.04 for 40 mm)")
+    return value
+
+
+@markers_cmd.command("place")
+@click.argument("model", type=click.Path(path_type=Path, dir_okay=False))
+@click.option("-o", "--output", type=click.Path(path_type=Path, dir_okay=False),
+              help="IFC file to write (default: MODEL with .markers.ifc)")
+@click.option("--dictionary", default="DICT_4X4_50", show_default=True, callback=_dictionary,
+              help="OpenCV predefined ArUco dictionary")
+@click.option("--size", type=click.FloatRange(min=0.0, min_open=True), default=0.04, show_default=True,
+              callback=_size, metavar="METRES", help="side of the black square")
+@click.option("--per-panel", type=click.IntRange(min=1), metavar="N",
+              help="N markers on each panel, on a centred grid (default 1)")
+@click.option("--spacing", type=click.FloatRange(min=0.0, min_open=True), metavar="METRES",
+              help="markers on a centred grid of this pitch instead")
+@click.option("--margin", type=click.FloatRange(min=0.0), default=0.02, show_default=True, metavar="METRES",
+              help="least clearance from the panel's edges, frame cylinders and other markers")
+@click.option("--side", type=click.Choice(["exterior", "interior"]), default="exterior", show_default=True,
+              help="exterior: the face `compile` climbs (marker face, else the one facing away from the "
+                   "building); interior: the opposite face")
+@click.option("--walls", multiple=True, metavar="GUID",
+              help="only these panels or curtain walls (GlobalIds; repeatable or comma-separated)")
+@click.option("--start-id", type=click.IntRange(min=0), default=0, show_default=True, metavar="N",
+              help="first id to hand out (ids already in the model for the dictionary are skipped)")
+@click.option("-q", "--quiet", is_flag=True, help="no summary on stderr")
+def place_cmd(model, output, dictionary, size, per_panel, spacing, margin, side, walls, start_id, quiet):
+    """Write ArUco markers onto the climbable panels of MODEL (a new IFC file).
+
+    Each marker is an IfcBuildingElementProxy (a 0.5 mm thick square solid on
+    the panel face, local Z = the face's outward normal, local X = the panel's
+    right seen from that side) with the property set BIMClimb_Marker (MarkerId,
+    Dictionary, Size), contained in the panel's storey.
+    """
+    from ..place import PlaceOptions, format_summary, place_markers, write_ifc
+
+    if per_panel is not None and spacing is not None:
+        raise click.UsageError("give either --per-panel or --spacing, not both")
+    wall_keys = tuple(k.strip() for w in walls for k in w.split(",") if k.strip())
+    opts = PlaceOptions(dictionary=dictionary, size=size, per_panel=per_panel, spacing=spacing, margin=margin,
+                        side=side, walls=wall_keys, start_id=start_id)
+    notes: list[str] = []
+    f, placed = place_markers(model, opts, notes=notes.append)
+    output = output or _default_ifc(model)
+    write_ifc(f, output)
+    if not quiet:
+        for n in notes:
+            click.echo(f"bimclimb: note: {n}", err=True)
+        click.echo(f"{model} -> {output}: {format_summary(placed)}", err=True)
+
+
+def _default_ifc(model: Path) -> Path:
+    name = model.name
+    stem = name[: -len(".ifc")] if name.lower().endswith(".ifc") else name
+    return model.with_name(stem + ".markers.ifc")

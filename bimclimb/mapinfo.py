@@ -1,0 +1,126 @@
+"""A summary of a climbing map: counts, extents, areas, markers per wall (``bimclimb info``)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .climbmap import ClimbingMap
+
+#: key of walls without a storey in ``area.by_storey``
+NO_STOREY = "(no storey)"
+
+
+def _r(x: float, nd: int = 6) -> float:
+    return round(float(x), nd) + 0.0  # + 0.0: no -0.0
+
+
+def map_info(climbing_map: ClimbingMap) -> dict[str, Any]:
+    """Plain-JSON summary of a map.
+
+    Keys: ``schema_version``, ``source`` (file, schema, sha256, application), ``counts``
+    (walls, panels = distinct wall guids, markers, markers_by_dictionary, frames, envelopes),
+    ``extents`` (min, max, size of the box holding every wall vertex, marker corner and
+    cylinder - endpoints +- radius - or None for an empty map), ``area`` (total and
+    by_storey, m^2, from the walls' ``area``) and ``markers_per_wall`` (the walls that host
+    markers: wall_id, guid, part, storey, markers [{id, dictionary}])."""
+    m = climbing_map
+    by_dict: dict[str, int] = {}
+    for mk in m.markers:
+        by_dict[mk.dictionary] = by_dict.get(mk.dictionary, 0) + 1
+    frames = sum(1 for f in m.frames if f.kind == "frame")
+    counts = {
+        "walls": len(m.walls),
+        "panels": len({w.guid for w in m.walls}),
+        "markers": len(m.markers),
+        "markers_by_dictionary": dict(sorted(by_dict.items())),
+        "frames": frames,
+        "envelopes": len(m.frames) - frames,
+    }
+
+    lo: list[np.ndarray] = []
+    hi: list[np.ndarray] = []
+    for w in m.walls:
+        p = np.asarray(w.polygon, dtype=float)
+        lo.append(p.min(axis=0))
+        hi.append(p.max(axis=0))
+    for mk in m.markers:
+        p = np.asarray(mk.corners, dtype=float)
+        lo.append(p.min(axis=0))
+        hi.append(p.max(axis=0))
+    for f in m.frames:
+        p = np.asarray([f.p0, f.p1], dtype=float)
+        lo.append(p.min(axis=0) - f.radius)
+        hi.append(p.max(axis=0) + f.radius)
+    if lo:
+        bmin = np.min(lo, axis=0)
+        bmax = np.max(hi, axis=0)
+        extents = {"min": [_r(x) for x in bmin], "max": [_r(x) for x in bmax], "size": [_r(x) for x in bmax - bmin]}
+    else:
+        extents = None
+
+    by_storey: dict[str, float] = {}
+    for w in m.walls:
+        key = w.storey if w.storey is not None else NO_STOREY
+        by_storey[key] = by_storey.get(key, 0.0) + w.area
+    area = {
+        "total": _r(sum(w.area for w in m.walls)),
+        "by_storey": {k: _r(v) for k, v in sorted(by_storey.items())},
+    }
+
+    hosted: dict[int, list[dict[str, Any]]] = {}
+    for mk in m.markers:
+        hosted.setdefault(mk.wall_id, []).append({"id": mk.id, "dictionary": mk.dictionary})
+    walls_by_id = {w.id: w for w in m.walls}
+    per_wall = []
+    for wall_id in sorted(hosted):
+        w = walls_by_id.get(wall_id)
+        per_wall.append({
+            "wall_id": wall_id,
+            "guid": w.guid if w else None,
+            "part": w.part if w else None,
+            "storey": w.storey if w else None,
+            "markers": sorted(hosted[wall_id], key=lambda x: (x["dictionary"], x["id"])),
+        })
+
+    src = m.source
+    return {
+        "schema_version": m.schema_version,
+        "source": {"file": src.file, "schema": src.schema_, "sha256": src.sha256, "application": src.application},
+        "counts": counts,
+        "extents": extents,
+        "area": area,
+        "markers_per_wall": per_wall,
+    }
+
+
+def info_lines(info: dict[str, Any]) -> list[str]:
+    """The text form of :func:`map_info`'s result, one item per line."""
+    c = info["counts"]
+    src = info["source"]
+    lines = [
+        f"source: {src['file']} ({src['schema']}), sha256 {src['sha256'][:12]}",
+        f"schema_version: {info['schema_version']}",
+        f"walls: {c['walls']} ({c['panels']} panels)",
+        "markers: " + str(c["markers"]) + (
+            " (" + ", ".join(f"{k}: {v}" for k, v in c["markers_by_dictionary"].items()) + ")"
+            if c["markers_by_dictionary"] else ""
+        ),
+        f"frames: {c['frames']}, envelopes: {c['envelopes']}",
+    ]
+    e = info["extents"]
+    if e is None:
+        lines.append("extents: (empty map)")
+    else:
+        fmt = lambda v: "(" + ", ".join(f"{x:.3f}" for x in v) + ")"  # noqa: E731
+        lines.append(f"extents: min {fmt(e['min'])} max {fmt(e['max'])} size {fmt(e['size'])} m")
+    lines.append(f"wall area: {info['area']['total']:.3f} m^2")
+    for storey, a in info["area"]["by_storey"].items():
+        lines.append(f"  {storey}: {a:.3f} m^2")
+    lines.append(f"markers per wall: {len(info['markers_per_wall'])} walls host markers")
+    for row in info["markers_per_wall"]:
+        ids = ", ".join(f"{x['id']} ({x['dictionary']})" for x in row["markers"])
+        part = f" part {row['part']}" if row["part"] else ""
+        lines.append(f"  wall {row['wall_id']} {row['guid']}{part}: {ids}")
+    return lines
