@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 DEMO   ?= samples/facade_ifc4_mm.ifc
 
-.PHONY: install demo test bench samples schema clean
+.PHONY: install system-deps demo test bench samples schema clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -21,8 +21,12 @@ demo: $(STAMP)
 	$(BIN)/bimclimb compile $(DEMO) -o build/demo.map.json --report build/demo.report.json
 	@echo "map: build/demo.map.json  report: build/demo.report.json"
 
+## system packages of the end-to-end tests (chromium, poppler-utils), when missing
+system-deps:
+	./scripts/system-deps.sh
+
 ## the whole test suite (what CI runs)
-test: $(STAMP)
+test: $(STAMP) system-deps
 	$(BIN)/python -m pytest -q
 
 ## speed and accuracy benchmarks (slow; not in CI)

@@ -237,8 +237,8 @@ def build_scene(server: Any, climbing_map: ClimbingMap, poses: list[Pose] | None
     lo, hi = map_bounds(climbing_map)
     extent = max(float(np.linalg.norm(hi - lo)), 0.5)
     h.grid = scene.add_grid("/grid", width=float(hi[0] - lo[0]) + 4, height=float(hi[1] - lo[1]) + 4,
-                   position=((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]), cell_size=0.5,
-                   section_size=2.5)
+                            position=((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]), cell_size=0.5,
+                            section_size=2.5)
 
     describe: dict[str, str] = {}
     clickable: list[tuple[str, Any]] = []

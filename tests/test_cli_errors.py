@@ -127,3 +127,20 @@ def test_report_json(tmp_path, small_ifc):
     assert set(r["stages"]) >= {"load", "classify", "geometry", "walls", "markers", "frames", "assemble"}
     assert 0 < sum(r["stages"].values()) <= r["total_seconds"]
     assert all("guid" in w and "message" in w for w in r["warnings"])
+
+
+def test_progress_bar_only_past_a_few_hundred_elements(monkeypatch):
+    import io
+
+    from bimclimb import cli
+
+    buf = io.StringIO()
+    monkeypatch.setattr(cli.sys, "stderr", buf)
+    small = cli._progress_bar()
+    small(10, 50)
+    assert small.bar is None
+    big = cli._progress_bar()
+    for n in range(0, 1001, 100):
+        big(n, 1000)
+    big.close()
+    assert big.bar is not None and big.bar.pos == 1000

@@ -216,3 +216,15 @@ def test_plane_basis_is_right_handed():
         b = plane_basis(n)
         assert np.allclose(b @ b.T, np.eye(2), atol=1e-15)
         assert np.allclose(np.cross(b[0], b[1]), n, atol=1e-15)
+
+
+def test_fit_rigid_batch_equals_single_fits():
+    from bimclimb.kernels.se3 import fit_rigid_batch
+
+    rng = np.random.default_rng(5)
+    src = rng.normal(size=(6, 4, 3))
+    tgt = np.array([apply(random_rigid(rng), s) + rng.normal(scale=1e-3, size=s.shape) for s in src])
+    T, rms = fit_rigid_batch(src, tgt)
+    for i in range(6):
+        Ti, ri = fit_rigid(src[i], tgt[i])
+        assert np.abs(T[i] - Ti).max() < 1e-12 and abs(rms[i] - ri) < 1e-12

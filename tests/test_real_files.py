@@ -27,8 +27,8 @@ CASES = {
     "ifcopenshell05_IfcOpenHouse_ifc4.ifc": (["--panels-under", "IfcWindow"], False),
     "gherkin_grf005_ifc4_27cw.ifc": ([], True),
     "revit2026_wall_door_column_ifc4x3.ifc": ([], True),
+    "tekla2019_Mini_Project.ifc": ([], True),  # 2,203 members, boolean chains: ~10 s
 }
-SLOW = {"tekla2019_Mini_Project.ifc": ([], True)}
 
 
 def _expected(f: ifcopenshell.file, containers=("IfcCurtainWall",)):
@@ -143,10 +143,5 @@ def test_map_conversion_is_recorded_not_applied(real_dir):
     assert max(abs(c) for f in m.frames for c in f.p0) < 1e5
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("name", sorted(SLOW))
-def test_real_file_slow(real_dir, name, tmp_path):
-    path = real_dir / name
-    result = compile_model(path, allow_empty=True)
-    f = ifcopenshell.open(str(path))
-    _check_map(result.map, f, ("IfcCurtainWall",))
+def test_every_real_file_is_covered(real_dir):
+    assert {p.name for p in real_dir.glob('*.ifc')} == set(CASES)

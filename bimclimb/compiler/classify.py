@@ -18,6 +18,10 @@ from .load import LoadedModel
 
 CONTEXT_SAMPLES = 256
 
+# positions of IfcRoot / IfcProduct attributes, the same in IFC2X3, IFC4 and IFC4X3 (reading
+# by position is about 2.5x faster than by name in ifcopenshell 0.9)
+_GLOBAL_ID, _NAME, _PLACEMENT, _REPRESENTATION = 0, 2, 5, 6
+
 
 @dataclass(frozen=True)
 class ElementInfo:
@@ -133,7 +137,7 @@ def classify(model: LoadedModel, rules: Rules) -> Classification:
     groups: dict[str, list[ElementInfo]] = {"wall": [], "body_wall": [], "frame": [], "envelope": []}
     for step_id, r in role.items():
         el = f.by_id(step_id)
-        if el.Representation is None:
+        if el[_REPRESENTATION] is None:
             issues.append(Issue(el.GlobalId, el.is_a(), "no geometry (no Representation)", "no-geometry"))
             continue
         groups[r].append(_info(el, storeys, container_of.get(step_id)))
@@ -146,7 +150,7 @@ def classify(model: LoadedModel, rules: Rules) -> Classification:
     for el in f.by_type("IfcElement"):
         if el.id() not in selected:
             ignored[el.is_a()] = ignored.get(el.is_a(), 0) + 1
-            if not el.is_a("IfcFeatureElement") and el.ObjectPlacement is not None and el.id() not in storeys.parent:
+            if not el.is_a("IfcFeatureElement") and el[_PLACEMENT] is not None and el.id() not in storeys.parent:
                 context.append(el.id())
     context += [s.id() for s in f.by_type("IfcSpace") if s.ObjectPlacement is not None]
     step = max(1, len(context) // CONTEXT_SAMPLES)
@@ -247,9 +251,9 @@ class _StoreyLookup:
 def _info(el, storeys: _StoreyLookup, container: str | None) -> ElementInfo:
     return ElementInfo(
         step_id=el.id(),
-        guid=el.GlobalId,
+        guid=el[_GLOBAL_ID],
         ifc_class=el.is_a(),
-        name=el.Name,
+        name=el[_NAME],
         storey=storeys(el),
         container=container,
     )

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..errors import ModelError
 from ..kernels.polygon import plane_basis, point_in_ring_2d
-from ..kernels.se3 import fit_rigid
+from ..kernels.se3 import fit_rigid_batch
 from ..kernels.tolerances import TOL
 from .classify import Issue, MarkerSpec
 from .geometry import Shape
@@ -105,7 +105,7 @@ def extract_markers(
     """Solve every marker; :class:`ModelError` for a marker on no panel, a non-square
     marker, or two markers with one id in one dictionary."""
     issues: list[Issue] = []
-    out: list[MarkerOut] = []
+    solved: list[tuple] = []
     finder = finder or LargeFaceFinder()
     index = _FaceIndex(panels)
     for spec in markers:
@@ -138,8 +138,14 @@ def extract_markers(
                                 f"Size property {spec.size * 1000:.2f} mm differs from the geometry's "
                                 f"{size * 1000:.2f} mm; using the geometry", "marker-size"))
         corners = _order_corners(quad, face.normal, shape.placement[:3, 0])
-        T, residual = fit_rigid(marker_frame_corners(size), corners)
-        out.append(MarkerOut(spec, size, corners, T, residual, pi, fi))
+        solved.append((spec, size, corners, pi, fi))
+    # eq. 8-13 for every marker at once
+    T, rms = fit_rigid_batch(
+        np.array([marker_frame_corners(s[1]) for s in solved]).reshape(-1, 4, 3),
+        np.array([s[2] for s in solved]).reshape(-1, 4, 3),
+    )
+    out = [MarkerOut(spec, size, corners, T[i], float(rms[i]), pi, fi)
+           for i, (spec, size, corners, pi, fi) in enumerate(solved)]
     _check_unique(out)
     return out, issues
 

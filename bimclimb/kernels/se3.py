@@ -74,6 +74,37 @@ def fit_rigid(source: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, float
     return make_transform(R, t), rms
 
 
+def fit_rigid_batch(source: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`fit_rigid` for many point sets at once: ``source, target: (m, n, 3)``.
+    Returns ``(T: (m, 4, 4), rms: (m,))`` — the same SVD method, vectorised over m."""
+    source = np.asarray(source, dtype=float)
+    target = np.asarray(target, dtype=float)
+    if source.shape != target.shape or source.ndim != 3 or source.shape[2] != 3:
+        raise ValueError(f"expected two (m, n, 3) arrays, got {source.shape} and {target.shape}")
+    m = source.shape[0]
+    if m == 0:
+        return np.zeros((0, 4, 4)), np.zeros(0)
+    c_s = source.mean(axis=1, keepdims=True)
+    c_t = target.mean(axis=1, keepdims=True)
+    Q = np.einsum("mni,mnj->mij", target - c_t, source - c_s)
+    U, _, Vt = np.linalg.svd(Q)
+    d = np.sign(np.linalg.det(U @ Vt))
+    d[d == 0] = 1.0
+    D = np.zeros((m, 3, 3))
+    D[:, 0, 0] = 1.0
+    D[:, 1, 1] = 1.0
+    D[:, 2, 2] = d
+    R = U @ D @ Vt
+    t = c_t[:, 0] - np.einsum("mij,mj->mi", R, c_s[:, 0])
+    T = np.zeros((m, 4, 4))
+    T[:, :3, :3] = R
+    T[:, :3, 3] = t
+    T[:, 3, 3] = 1.0
+    residual = target - (np.einsum("mij,mnj->mni", R, source) + t[:, None, :])
+    rms = np.sqrt((residual**2).sum(axis=2).mean(axis=1))
+    return T, rms
+
+
 def quaternion_xyzw(R: np.ndarray) -> np.ndarray:
     """Unit quaternion (x, y, z, w) of rotation ``R: (3, 3)``, w >= 0 (ROS/Foxglove/TUM order)."""
     from scipy.spatial.transform import Rotation

@@ -45,18 +45,18 @@ def bilinear(gray: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     positions outside the image are clamped to its border.  (``cv2.remap`` quantises the
     sub-pixel weights to 1/32 px; this does not.)"""
     h, w = gray.shape
-    x = np.clip(x, 0.0, w - 1.001)
-    y = np.clip(y, 0.0, h - 1.001)
-    x0 = x.astype(np.intp)
-    y0 = y.astype(np.intp)
-    fx = (x - x0).astype(np.float32)
-    fy = (y - y0).astype(np.float32)
+    x = np.clip(np.asarray(x, dtype=np.float32), 0.0, w - 1.001)
+    y = np.clip(np.asarray(y, dtype=np.float32), 0.0, h - 1.001)
+    x0 = x.astype(np.int32)
+    y0 = y.astype(np.int32)
+    fx = x - x0
+    fy = y - y0
     flat = gray.ravel()
     i = y0 * w + x0
-    a = flat[i].astype(np.float32)
-    b = flat[i + 1].astype(np.float32)
-    c = flat[i + w].astype(np.float32)
-    d = flat[i + w + 1].astype(np.float32)
+    a = flat.take(i).astype(np.float32)
+    b = flat.take(i + 1).astype(np.float32)
+    c = flat.take(i + w).astype(np.float32)
+    d = flat.take(i + (w + 1)).astype(np.float32)
     top = a + (b - a) * fx
     bot = c + (d - c) * fx
     return top + (bot - top) * fy
@@ -165,7 +165,7 @@ def _intersect(c, direction):
 
 
 def refine_edges(gray: np.ndarray, corners: np.ndarray, camera: Camera | None, n_modules: int,
-                 max_profiles: int = 96, max_shift: float | None = None) -> EdgeFit:
+                 max_profiles: int = 64, max_samples: int = 25, max_shift: float | None = None) -> EdgeFit:
     """Refine the four corners (TL, TR, BR, BL; observed pixels) of a marker whose black square
     is ``n_modules`` modules wide (its bits + 2 border modules).  ``gray`` is uint8 (H, W).
 
@@ -203,7 +203,7 @@ def refine_edges(gray: np.ndarray, corners: np.ndarray, camera: Camera | None, n
     r2 = np.minimum(np.clip(3.5 * blur + 1.0, 2.5, 14.0), np.clip(0.42 * mod, 1.5, 14.0))
     side1 = np.linalg.norm(np.roll(ideal1, -1, axis=0) - ideal1, axis=1)
     n2 = int(np.clip((side1 - 2 * (r2 + 1)).min() / 1.0, 6, max_profiles))
-    n_s = int(np.clip(np.ceil(2 * r2.max() / 0.5) + 1, 9, 41))
+    n_s = int(np.clip(np.ceil(2 * r2.max() / 0.5) + 1, 9, max_samples))
     base, nrm, s, prof, edge_ok = _profiles(gray, camera, ideal1, orient, r2, n2, n_s)
     s_star, delta, width, good = _crossings(prof, s, r2)
     good &= edge_ok[:, None]

@@ -1,0 +1,447 @@
+"""Global localisation of the swinging end from one camera image (seed 000, §5.1, eq. 14).
+
+``T_world_end = T_world_marker · T_marker_camera · T_camera_end``
+
+Two methods:
+
+* ``"nearest"`` -- the paper's Algorithm 2: of the detected markers the map knows, the one
+  nearest the image centre; its pose from ``SOLVEPNP_IPPE_SQUARE``.
+* ``"fused"`` (default) -- every detected marker the map knows: both IPPE solutions of each are
+  hypotheses for the camera pose; each hypothesis is scored by how many of the other markers
+  it reprojects onto their detections (markers it shows from behind, or far off, do not
+  count); the best is refined by Levenberg-Marquardt over all its markers' corners together,
+  markers whose reprojection error stays high are dropped and the pose refined again.
+
+Both run the same detection: ``cv2.aruco.ArucoDetector`` over all the map's dictionaries at
+once, then the corners refined from the whole length of the black square's edges
+(:mod:`.corners`; ``refine="edges"``) or by one of OpenCV's methods (``"subpix"``,
+``"contour"``, ``"apriltag"``, ``"none"``).
+
+Map validation: ids (or dictionaries) the map does not have are ignored and listed under
+``rejected``; a marker shown from behind (seen through the glass: its solved pose puts the
+camera behind its wall) or inconsistent with the other markers is rejected; a pose whose
+reprojection error exceeds ``max_reprojection_px`` is not a fix.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..camera import Camera
+from ..climbmap import ClimbingMap, Marker
+from ..errors import InputError
+from ..kernels.se3 import invert
+from .corners import refine_edges
+from .pose import (covariance_end, faces_camera, ippe_square, project, refine_joint, rms, square_points)
+
+METHODS = ("fused", "nearest")
+REFINES = ("edges", "subpix", "contour", "apriltag", "none")
+
+
+@dataclass
+class PoseRecord:
+    """The localisation of one image."""
+
+    image: str
+    ok: bool
+    reason: str | None = None
+    marker_ids: list[int] = field(default_factory=list)
+    markers: list[dict[str, Any]] = field(default_factory=list)     # used: id, dictionary, error
+    rejected: list[dict[str, Any]] = field(default_factory=list)    # id, dictionary, reason
+    T_world_camera: np.ndarray | None = None
+    T_world_end: np.ndarray | None = None
+    reprojection_error_px: float | None = None
+    covariance: np.ndarray | None = None                            # 6x6 of T_world_end [x y z rx ry rz]
+    sigma_px: float | None = None
+    method: str = "fused"
+    ms: float | None = None
+    time: float | None = None
+
+    @property
+    def sigma_position_m(self) -> float | None:
+        if self.covariance is None:
+            return None
+        return float(math.sqrt(max(np.trace(self.covariance[:3, :3]), 0.0)))
+
+    @property
+    def sigma_rotation_rad(self) -> float | None:
+        if self.covariance is None:
+            return None
+        return float(math.sqrt(max(np.trace(self.covariance[3:, 3:]), 0.0)))
+
+    def to_json(self) -> dict[str, Any]:
+        def mat(a):
+            return None if a is None else [[float(v) for v in row] for row in np.asarray(a)]
+
+        out: dict[str, Any] = {"image": self.image, "ok": self.ok}
+        if self.time is not None:
+            out["time"] = self.time
+        if self.reason:
+            out["reason"] = self.reason
+        out["method"] = self.method
+        out["marker_ids"] = list(self.marker_ids)
+        out["markers"] = self.markers
+        out["rejected"] = self.rejected
+        out["T_world_camera"] = mat(self.T_world_camera)
+        out["T_world_end"] = mat(self.T_world_end)
+        out["reprojection_error_px"] = None if self.reprojection_error_px is None else round(self.reprojection_error_px, 6)
+        out["covariance"] = mat(self.covariance)
+        out["covariance_order"] = "x y z rx ry rz of T_world_end (m, rad; world frame)"
+        sp, sr = self.sigma_position_m, self.sigma_rotation_rad
+        out["sigma_position_mm"] = None if sp is None else round(sp * 1000, 6)
+        out["sigma_rotation_deg"] = None if sr is None else round(math.degrees(sr), 6)
+        out["ms"] = None if self.ms is None else round(self.ms, 3)
+        return out
+
+
+@dataclass
+class _Det:
+    marker: Marker
+    raw: np.ndarray          # detector corners (observed pixels)
+    ideal: np.ndarray        # refined corners, ideal pixels
+    pixels: np.ndarray       # refined corners, observed pixels
+    side_px: float
+    refined: bool
+    solutions: list = field(default_factory=list)   # [(T_camera_marker, rms)]
+
+    @property
+    def key(self):
+        return (self.marker.dictionary, int(self.marker.id))
+
+
+def default_detector_parameters(refine: str = "edges"):
+    """Detector parameters: OpenCV's defaults with the corner refinement for ``refine``
+    (the edge refinement runs after detection, so the detector itself does none)."""
+    import cv2
+
+    p = cv2.aruco.DetectorParameters()
+    p.cornerRefinementMethod = {
+        "edges": cv2.aruco.CORNER_REFINE_NONE,
+        "none": cv2.aruco.CORNER_REFINE_NONE,
+        "subpix": cv2.aruco.CORNER_REFINE_SUBPIX,
+        "contour": cv2.aruco.CORNER_REFINE_CONTOUR,
+        "apriltag": cv2.aruco.CORNER_REFINE_APRILTAG,
+    }[refine]
+    return p
+
+
+class Localizer:
+    """Locate the camera and the swinging end in the map from images.
+
+    ``climbing_map``: the map; ``camera``: its calibration; ``T_camera_end``: hand-eye
+    (identity when None); ``method``: ``"fused"`` or ``"nearest"``; ``refine``: corner
+    refinement; ``rescale``: accept images of another size than the calibration's by scaling
+    ``K`` (otherwise such an image is an error); ``max_reprojection_px``: a pose with a larger
+    RMS reprojection error is not a fix.
+    """
+
+    def __init__(self, climbing_map: ClimbingMap, camera: Camera, T_camera_end: np.ndarray | None = None,
+                 method: str = "fused", refine: str = "edges", rescale: bool = False,
+                 max_reprojection_px: float = 2.0, consistency_px: float = 6.0,
+                 detector_parameters=None):
+        import cv2
+
+        if method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}, not {method!r}")
+        if refine not in REFINES:
+            raise ValueError(f"refine must be one of {REFINES}, not {refine!r}")
+        self.map = climbing_map
+        self.camera = camera
+        self.T_camera_end = np.eye(4) if T_camera_end is None else np.asarray(T_camera_end, dtype=np.float64)
+        self.method = method
+        self.refine = refine
+        self.rescale = rescale
+        self.max_reprojection_px = float(max_reprojection_px)
+        self.consistency_px = float(consistency_px)
+        self.map_warnings: list[str] = []
+        self._markers: dict[tuple[str, int], Marker] = {}
+        self._T_world_marker: dict[tuple[str, int], np.ndarray] = {}
+        self._bad_normal: set[tuple[str, int]] = set()
+        walls = {w.id: w for w in climbing_map.walls}
+        for mk in climbing_map.markers:
+            key = (mk.dictionary, int(mk.id))
+            self._markers[key] = mk
+            T = np.asarray(mk.T_world_marker, dtype=np.float64)
+            self._T_world_marker[key] = T
+            wall = walls.get(mk.wall_id)
+            if wall is not None and float(T[:3, 2] @ np.asarray(wall.normal)) < 0.5:
+                self._bad_normal.add(key)
+                self.map_warnings.append(f"marker {mk.dictionary}:{mk.id} faces away from its wall {wall.id}'s normal")
+        names = sorted({mk.dictionary for mk in climbing_map.markers})
+        if not names:
+            raise InputError("the map has no markers to localise against")
+        self._dict_names = names
+        dicts = []
+        for name in names:
+            code = getattr(cv2.aruco, name if name.startswith("DICT_") else "DICT_" + name, None)
+            if code is None:
+                raise InputError(f"the map's dictionary {name!r} is not an OpenCV predefined dictionary")
+            dicts.append(cv2.aruco.getPredefinedDictionary(code))
+        self._n_modules = [d.markerSize + 2 for d in dicts]
+        params = detector_parameters or default_detector_parameters(refine)
+        self._detector = cv2.aruco.ArucoDetector(dicts[0], params)
+        if len(dicts) > 1:
+            self._detector.setDictionaries(dicts)
+        self._cameras: dict[tuple[int, int], Camera] = {(camera.width, camera.height): camera}
+
+    # ------------------------------------------------------------------------------------------
+    def camera_for(self, width: int, height: int, name: str = "image") -> Camera:
+        cam = self._cameras.get((width, height))
+        if cam is not None:
+            return cam
+        c = self.camera
+        if not self.rescale:
+            raise InputError(f"{name}: image is {width}x{height} but the camera is calibrated for "
+                             f"{c.width}x{c.height} (use --rescale to scale the calibration)")
+        if abs(width / c.width - height / c.height) > 0.01 * max(width / c.width, height / c.height):
+            raise InputError(f"{name}: image is {width}x{height}, not the calibration's aspect ratio "
+                             f"({c.width}x{c.height}); --rescale cannot tell a crop from a resize")
+        cam = c.scaled(width, height)
+        self._cameras[(width, height)] = cam
+        return cam
+
+    def detect(self, gray: np.ndarray):
+        """Raw detections: list of (dictionary name, id, corners (4, 2) observed pixels)."""
+        if len(self._dict_names) > 1:
+            corners, ids, _, dict_idx = self._detector.detectMarkersMultiDict(gray)
+        else:
+            corners, ids, _ = self._detector.detectMarkers(gray)
+            dict_idx = [0] * (0 if ids is None else len(ids))
+        out = []
+        if ids is None:
+            return out
+        for c, i, d in zip(corners, np.asarray(ids).ravel(), np.asarray(dict_idx).ravel()):
+            out.append((self._dict_names[int(d)], int(i), np.asarray(c, dtype=np.float64).reshape(4, 2)))
+        return out
+
+    def locate(self, image: np.ndarray, name: str = "image", prior_T_world_camera: np.ndarray | None = None) -> PoseRecord:
+        """Localise from one image (grey, BGR or BGRA; 8 or 16 bit).  ``prior_T_world_camera``
+        (optional, e.g. from the robot's kinematics) settles a single marker's IPPE ambiguity."""
+        t0 = time.perf_counter()
+        rec = self._locate(image, name, prior_T_world_camera)
+        rec.ms = (time.perf_counter() - t0) * 1000.0
+        return rec
+
+    # ------------------------------------------------------------------------------------------
+    def _locate(self, image, name, prior) -> PoseRecord:
+        import cv2
+
+        gray = to_gray(image, name)
+        h, w = gray.shape
+        cam = self.camera_for(w, h, name)
+        K = cam.K
+        rec = PoseRecord(image=name, ok=False, method=self.method)
+        dets: list[_Det] = []
+        for dname, mid, raw in self.detect(gray):
+            mk = self._markers.get((dname, mid))
+            if mk is None:
+                rec.rejected.append({"id": mid, "dictionary": dname, "reason": "not in map"})
+                continue
+            if (dname, mid) in self._bad_normal:
+                rec.rejected.append({"id": mid, "dictionary": dname,
+                                     "reason": "map: marker faces away from its wall's normal"})
+                continue
+            n_mod = self._n_modules[self._dict_names.index(dname)]
+            dets.append(self._refine(gray, cam, mk, raw, n_mod))
+        if not dets:
+            rec.reason = "no map marker in view" if not rec.rejected else "no map marker in view (only unknown ids)"
+            return rec
+        for d in dets:
+            d.solutions = ippe_square(d.ideal, float(d.marker.size), K)
+        if self.method == "nearest":
+            return self._nearest(rec, dets, cam, prior)
+        return self._fused(rec, dets, cam, prior)
+
+    def _refine(self, gray, cam: Camera, mk: Marker, raw: np.ndarray, n_mod: int) -> _Det:
+        import cv2
+
+        side = float(np.mean(np.linalg.norm(np.roll(raw, -1, axis=0) - raw, axis=1)))
+        if self.refine == "edges":
+            fit = refine_edges(gray, raw, cam, n_mod)
+            if fit.ok:
+                return _Det(mk, raw, fit.ideal, fit.pixels, side, True)
+            # fall back: cornerSubPix with a window scaled to the marker's modules
+            win = int(np.clip(round(side / n_mod / 3), 2, 8))
+            pts = raw.astype(np.float32).reshape(-1, 1, 2).copy()
+            cv2.cornerSubPix(gray, pts, (win, win), (-1, -1), (3, 30, 0.01))
+            px = pts.reshape(4, 2).astype(np.float64)
+            if np.max(np.linalg.norm(px - raw, axis=1)) > 2 * win:
+                px = raw
+            return _Det(mk, raw, cam.undistort_pixels(px), px, side, False)
+        return _Det(mk, raw, cam.undistort_pixels(raw), raw, side, self.refine != "none")
+
+    def _world_T_camera(self, d: _Det, T_camera_marker: np.ndarray) -> np.ndarray:
+        return self._T_world_marker[d.key] @ invert(T_camera_marker)
+
+    def _pick(self, d: _Det, prior) -> tuple[np.ndarray, float] | None:
+        """One marker's IPPE solution: the better one, or with a prior the one closer to it."""
+        if not d.solutions:
+            return None
+        if prior is None or len(d.solutions) == 1:
+            return d.solutions[0]
+        prior = np.asarray(prior, dtype=np.float64)
+
+        def angle(sol):
+            R = self._world_T_camera(d, sol[0])[:3, :3]
+            c = (np.trace(R.T @ prior[:3, :3]) - 1) / 2
+            return math.acos(max(-1.0, min(1.0, c)))
+
+        good = [s for s in d.solutions if s[1] <= self.max_reprojection_px] or d.solutions[:1]
+        return min(good, key=angle)
+
+    def _finish(self, rec: PoseRecord, T_world_ref: np.ndarray, T_camera_ref: np.ndarray, used: list[_Det],
+                cam: Camera) -> PoseRecord:
+        K = cam.K
+        T_ref_world = invert(T_world_ref)
+        obj = np.vstack([_obj_in(T_ref_world, self._T_world_marker[d.key], d.marker.size) for d in used])
+        img = np.vstack([d.ideal for d in used])
+        proj = project(T_camera_ref, K, obj)
+        err = rms(proj, img)
+        T_world_camera = T_world_ref @ invert(T_camera_ref)
+        rec.T_world_camera = T_world_camera
+        rec.T_world_end = T_world_camera @ self.T_camera_end
+        rec.reprojection_error_px = err
+        rec.marker_ids = [int(d.marker.id) for d in used]
+        rec.markers = []
+        for i, d in enumerate(used):
+            e = rms(proj[4 * i:4 * i + 4], d.ideal)
+            rec.markers.append({"id": int(d.marker.id), "dictionary": d.marker.dictionary,
+                                "reprojection_error_px": round(e, 6), "side_px": round(d.side_px, 2),
+                                "refined": d.refined})
+        try:
+            rec.covariance, rec.sigma_px = covariance_end(T_camera_ref, obj, img, K, T_world_ref, self.T_camera_end)
+        except Exception:  # a degenerate Jacobian is no reason to lose the fix
+            rec.covariance = None
+        if err > self.max_reprojection_px:
+            rec.ok = False
+            rec.reason = f"reprojection error {err:.2f} px > {self.max_reprojection_px:g} px"
+        else:
+            rec.ok = True
+        return rec
+
+    def _nearest(self, rec, dets, cam, prior) -> PoseRecord:
+        cx, cy = (cam.width - 1) / 2.0, (cam.height - 1) / 2.0
+        d = min(dets, key=lambda d: float(np.hypot(*(d.raw.mean(axis=0) - (cx, cy)))))
+        sol = self._pick(d, prior)
+        if sol is None:
+            rec.rejected.append({"id": int(d.marker.id), "dictionary": d.marker.dictionary,
+                                 "reason": "no pose (IPPE failed)"})
+            rec.reason = "no pose for the nearest marker"
+            return rec
+        T_cm = sol[0]
+        return self._finish(rec, self._T_world_marker[d.key], T_cm, [d], cam)
+
+    def _fused(self, rec, dets, cam, prior) -> PoseRecord:
+        K = cam.K
+        # hypotheses: each marker's IPPE solutions, as camera poses in the world
+        hyps = []
+        for i, d in enumerate(dets):
+            sols = d.solutions
+            if prior is not None and len(sols) > 1:
+                first = self._pick(d, prior)
+                sols = [first] + [s for s in sols if s is not first]
+            for k, (T_cm, e) in enumerate(sols):
+                if e > max(self.max_reprojection_px, 3.0):
+                    continue
+                hyps.append((i, k, self._world_T_camera(d, T_cm), e))
+        if not hyps:
+            for d in dets:
+                rec.rejected.append({"id": int(d.marker.id), "dictionary": d.marker.dictionary,
+                                     "reason": "no pose of its own (reprojection error)"})
+            rec.reason = "no marker gives a pose"
+            return rec
+        best = None
+        for i, k, T_wc, e in hyps:
+            T_cw = invert(T_wc)
+            inl, why, score = [], {}, 0.0
+            for j, d in enumerate(dets):
+                T_cm = T_cw @ self._T_world_marker[d.key]
+                if j == i:
+                    inl.append(j)
+                    score += e
+                    continue
+                if not faces_camera(T_cm):
+                    why[j] = "seen from behind (its front faces away from the camera)"
+                    continue
+                ej = rms(project(T_cm, K, square_points(d.marker.size)), d.ideal)
+                if ej <= max(self.consistency_px, 0.15 * d.side_px):
+                    inl.append(j)
+                    score += ej
+                else:
+                    why[j] = f"inconsistent with the other markers ({ej:.1f} px off)"
+            # more markers first; then prefer the hypothesis from the more trustworthy marker
+            key = (len(inl), -k if prior is not None else 0, dets[i].side_px if len(inl) == 1 else 0.0, -score)
+            if best is None or key > best[0]:
+                best = (key, i, T_wc, inl, why)
+        _, i_ref, T_wc, inl, why = best
+        for j, reason in why.items():
+            d = dets[j]
+            rec.rejected.append({"id": int(d.marker.id), "dictionary": d.marker.dictionary, "reason": reason})
+        ref = dets[i_ref]
+        T_world_ref = self._T_world_marker[ref.key]
+        T_ref_world = invert(T_world_ref)
+        T_camera_ref = invert(T_wc) @ T_world_ref
+        used = [dets[j] for j in inl]
+        for _ in range(3):
+            obj = np.vstack([_obj_in(T_ref_world, self._T_world_marker[d.key], d.marker.size) for d in used])
+            img = np.vstack([d.ideal for d in used])
+            T_camera_ref = refine_joint(T_camera_ref, obj, img, K)
+            if len(used) <= 1:
+                break
+            errs = [rms(project(T_camera_ref, K, obj[4 * n:4 * n + 4]), d.ideal) for n, d in enumerate(used)]
+            med = float(np.median(errs))
+            gate = max(self.max_reprojection_px, 4.0 * med)
+            worst = int(np.argmax(errs))
+            if errs[worst] <= gate:
+                break
+            d = used.pop(worst)
+            rec.rejected.append({"id": int(d.marker.id), "dictionary": d.marker.dictionary,
+                                 "reason": f"reprojection error {errs[worst]:.2f} px in the joint pose"})
+        # a marker the final pose shows from behind (through the glass) cannot be right
+        T_cw = T_camera_ref @ T_ref_world
+        behind = [d for d in used if not faces_camera(T_cw @ self._T_world_marker[d.key])]
+        if behind and len(behind) < len(used):
+            for d in behind:
+                used.remove(d)
+                rec.rejected.append({"id": int(d.marker.id), "dictionary": d.marker.dictionary,
+                                     "reason": "seen from behind (its front faces away from the camera)"})
+            obj = np.vstack([_obj_in(T_ref_world, self._T_world_marker[d.key], d.marker.size) for d in used])
+            img = np.vstack([d.ideal for d in used])
+            T_camera_ref = refine_joint(T_camera_ref, obj, img, K)
+        return self._finish(rec, T_world_ref, T_camera_ref, used, cam)
+
+
+def _obj_in(T_ref_world: np.ndarray, T_world_marker: np.ndarray, size: float) -> np.ndarray:
+    T = T_ref_world @ T_world_marker
+    return square_points(float(size)) @ T[:3, :3].T + T[:3, 3]
+
+
+def to_gray(image: np.ndarray, name: str = "image") -> np.ndarray:
+    """8-bit single-channel view of an image (grey, BGR, BGRA; uint8 or uint16)."""
+    import cv2
+
+    img = np.asarray(image)
+    if img.dtype == np.uint16:
+        img = (img >> 8).astype(np.uint8)
+    elif img.dtype != np.uint8:
+        if np.issubdtype(img.dtype, np.floating) and img.size and float(np.nanmax(img)) <= 1.0:
+            img = np.clip(img * 255.0, 0, 255).astype(np.uint8)
+        else:
+            img = np.clip(img, 0, 255).astype(np.uint8)
+    if img.ndim == 3:
+        if img.shape[2] == 1:
+            img = img[:, :, 0]
+        elif img.shape[2] == 3:
+            img = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
+        elif img.shape[2] == 4:
+            img = cv2.cvtColor(img, cv2.COLOR_BGRA2GRAY)
+        else:
+            raise InputError(f"{name}: image has {img.shape[2]} channels")
+    if img.ndim != 2:
+        raise InputError(f"{name}: not an image (shape {img.shape})")
+    return np.ascontiguousarray(img)

@@ -1,0 +1,139 @@
+"""Pose solving: single-marker IPPE with both solutions, joint refinement over many markers,
+and the covariance of the result.
+
+Conventions: ``T_camera_x`` maps frame x to the camera frame, as ``cv2.solvePnP``'s
+``(rvec, tvec)`` does for its object frame.  Image points are *ideal* pixels (lens distortion
+removed), so every call here uses ``K`` and no distortion.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..kernels.se3 import invert, make_transform
+
+_LM_CRITERIA = (3, 30, 1e-12)  # COUNT + EPS
+
+
+def square_points(size: float) -> np.ndarray:
+    """The marker's corners in its own frame {A}: TL, TR, BR, BL (conventions.md)."""
+    h = size / 2.0
+    return np.array([[-h, h, 0.0], [h, h, 0.0], [h, -h, 0.0], [-h, -h, 0.0]])
+
+
+def to_transform(rvec, tvec) -> np.ndarray:
+    import cv2
+
+    R, _ = cv2.Rodrigues(np.asarray(rvec, dtype=np.float64).reshape(3, 1))
+    return make_transform(R, np.asarray(tvec, dtype=np.float64).ravel())
+
+
+def to_rvec(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    import cv2
+
+    rvec, _ = cv2.Rodrigues(np.ascontiguousarray(T[:3, :3]))
+    return rvec.reshape(3, 1), T[:3, 3].reshape(3, 1).copy()
+
+
+def project(T_camera_obj: np.ndarray, K: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Ideal pixels of object points ``pts (n, 3)``; points behind the camera give nan."""
+    pc = pts @ T_camera_obj[:3, :3].T + T_camera_obj[:3, 3]
+    z = pc[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x = pc[:, 0] / z
+        y = pc[:, 1] / z
+    uv = np.column_stack([K[0, 0] * x + K[0, 2], K[1, 1] * y + K[1, 2]])
+    uv[z <= 1e-9] = np.nan
+    return uv
+
+
+def rms(a: np.ndarray, b: np.ndarray) -> float:
+    d = np.asarray(a) - np.asarray(b)
+    v = float(np.sqrt(np.mean(np.sum(d * d, axis=1))))
+    return v if np.isfinite(v) else float("inf")
+
+
+def ippe_square(ideal: np.ndarray, size: float, K: np.ndarray) -> list[tuple[np.ndarray, float]]:
+    """Both IPPE solutions ``[(T_camera_marker, rms_px), ...]`` for a square marker of side
+    ``size`` seen at ``ideal (4, 2)``, each polished by Levenberg-Marquardt, best first.
+    Solutions that put the marker behind the camera or facing away are dropped."""
+    import cv2
+
+    obj = square_points(size)
+    img = np.ascontiguousarray(ideal, dtype=np.float64).reshape(4, 1, 2)
+    try:
+        n, rvecs, tvecs, _ = cv2.solvePnPGeneric(obj, img, K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE)
+    except cv2.error:
+        return []
+    out = []
+    for rv, tv in zip(rvecs, tvecs):
+        rv, tv = cv2.solvePnPRefineLM(obj, img, K, None, rv.copy(), tv.copy(), criteria=_LM_CRITERIA)
+        T = to_transform(rv, tv)
+        if not faces_camera(T):
+            continue
+        out.append((T, rms(project(T, K, obj), ideal)))
+    out.sort(key=lambda s: s[1])
+    return out
+
+
+def faces_camera(T_camera_marker: np.ndarray) -> bool:
+    """The marker is in front of the camera and its front (+z of {A}) faces it."""
+    t = T_camera_marker[:3, 3]
+    n = T_camera_marker[:3, 2]
+    return bool(t[2] > 0 and float(n @ -t) > 0)
+
+
+def refine_joint(T_camera_ref: np.ndarray, obj_ref: np.ndarray, ideal: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """Levenberg-Marquardt over all correspondences (object points in the reference frame)."""
+    import cv2
+
+    rv, tv = to_rvec(T_camera_ref)
+    rv, tv = cv2.solvePnPRefineLM(np.ascontiguousarray(obj_ref, dtype=np.float64),
+                                  np.ascontiguousarray(ideal, dtype=np.float64).reshape(-1, 1, 2), K, None,
+                                  rv, tv, criteria=_LM_CRITERIA)
+    return to_transform(rv, tv)
+
+
+def covariance_end(T_camera_ref: np.ndarray, obj_ref: np.ndarray, ideal: np.ndarray, K: np.ndarray,
+                   T_world_ref: np.ndarray, T_camera_end: np.ndarray, sigma_floor_px: float = 0.05):
+    """Covariance of ``T_world_end``'s [x, y, z, rx, ry, rz] (metres; radians of a rotation
+    vector applied on the left, in the world frame) from the PnP Jacobian:
+    ``sigma^2 (J^T J)^-1`` with ``sigma^2`` the residual variance (at least ``sigma_floor_px``^2),
+    propagated through ``T_world_end = T_world_ref . T_camera_ref^-1 . T_camera_end``.
+    Returns (cov 6x6, sigma_px)."""
+    import cv2
+
+    rv, tv = to_rvec(T_camera_ref)
+    obj = np.ascontiguousarray(obj_ref, dtype=np.float64)
+    proj, J = cv2.projectPoints(obj.reshape(-1, 1, 3), rv, tv, K, None)
+    J = J[:, :6]
+    res = proj.reshape(-1, 2) - ideal
+    n = obj.shape[0]
+    dof = max(2 * n - 6, 1)
+    s2 = max(float(np.sum(res * res)) / dof, sigma_floor_px**2)
+    JtJ = J.T @ J
+    try:
+        cov_x = s2 * np.linalg.inv(JtJ)
+    except np.linalg.LinAlgError:
+        cov_x = s2 * np.linalg.pinv(JtJ)
+    # propagate (rvec, tvec) -> (p_end, rotation of the end) numerically
+    x0 = np.concatenate([rv.ravel(), tv.ravel()])
+
+    def f(x):
+        T = T_world_ref @ invert(to_transform(x[:3], x[3:])) @ T_camera_end
+        return T
+
+    T0 = f(x0)
+    G = np.zeros((6, 6))
+    eps = 1e-7
+    for k in range(6):
+        dx = np.zeros(6)
+        dx[k] = eps
+        Tp, Tm = f(x0 + dx), f(x0 - dx)
+        G[:3, k] = (Tp[:3, 3] - Tm[:3, 3]) / (2 * eps)
+        rp = cv2.Rodrigues(np.ascontiguousarray(Tp[:3, :3] @ T0[:3, :3].T))[0].ravel()
+        rm = cv2.Rodrigues(np.ascontiguousarray(Tm[:3, :3] @ T0[:3, :3].T))[0].ravel()
+        G[3:, k] = (rp - rm) / (2 * eps)
+    cov = G @ cov_x @ G.T
+    cov = (cov + cov.T) / 2
+    return cov, float(np.sqrt(s2))

@@ -1,0 +1,93 @@
+"""Classification rules: a TOML file and flags override the defaults by class, predefined
+type or property value; names never decide."""
+
+from __future__ import annotations
+
+import json
+
+import ifcopenshell
+import ifcopenshell.util.selector as sel
+from click.testing import CliRunner
+
+from bimclimb.cli import main
+from bimclimb.compiler.pipeline import compile_model
+from bimclimb.rules import Rule, Rules, load_rules
+from conftest import SAMPLES
+
+FACADE = SAMPLES / "facade_ifc4_mm.ifc"
+
+
+def run(*args):
+    return CliRunner().invoke(main, [str(a) for a in args])
+
+
+def guids(query: str) -> set[str]:
+    return {e.GlobalId for e in sel.filter_elements(ifcopenshell.open(str(FACADE)), query)}
+
+
+def test_defaults_follow_conventions():
+    r = Rules()
+    assert r.panel_containers == ["IfcCurtainWall"]
+    assert set(r.frame_classes) == {"IfcMember", "IfcBeam", "IfcColumn"}
+    assert r.marker_property == "MarkerId"
+
+
+def test_rules_file_by_predefined_type_class_and_property(tmp_path):
+    rules = tmp_path / "rules.toml"
+    rules.write_text(
+        "\n".join(
+            [
+                'envelope_classes = ["IfcRailing"]',  # proxies without MarkerId no longer enveloped
+                "[[rule]]",
+                'select = "IfcMember, PredefinedType=MULLION"',
+                'role = "ignore"',
+                "[[rule]]",
+                'select = "IfcSlab"',
+                'role = "envelope"',
+            ]
+        )
+    )
+    out = tmp_path / "m.json"
+    res = run("compile", FACADE, "-o", out, "--rules", rules, "-q")
+    assert res.exit_code == 0, res.output
+    m = json.loads(out.read_text())
+    in_map = {f["guid"]: f for f in m["frames"]}
+    mullions = guids("IfcMember, PredefinedType=MULLION")
+    assert mullions and not mullions & set(in_map)
+    (slab,) = guids("IfcSlab")
+    assert in_map[slab]["kind"] == "envelope"
+    proxies = guids("IfcBuildingElementProxy") - {mk["guid"] for mk in m["markers"]}
+    assert proxies and not proxies & set(in_map)
+    assert guids("IfcMember") - mullions <= set(in_map)  # transoms stay
+
+
+def test_flags_do_the_same(tmp_path):
+    out = tmp_path / "m.json"
+    res = run("compile", FACADE, "-o", out, "-q", "--ignore", "IfcColumn", "--envelopes", "IfcSlab")
+    assert res.exit_code == 0, res.output
+    m = json.loads(out.read_text())
+    in_map = {f["guid"] for f in m["frames"]}
+    assert not guids("IfcColumn") & in_map
+    assert guids("IfcSlab") <= in_map
+
+
+def test_names_do_not_classify(tmp_path):
+    f = ifcopenshell.open(str(FACADE))
+    for e in f.by_type("IfcPlate"):
+        e.Name = "Mullion"
+    for e in f.by_type("IfcMember"):
+        e.Name = "Glazed panel"
+    path = tmp_path / "renamed.ifc"
+    f.write(str(path))
+    a = compile_model(FACADE).map
+    b = compile_model(path).map
+    assert [w.guid for w in a.walls] == [w.guid for w in b.walls]
+    assert [x.guid for x in a.frames] == [x.guid for x in b.frames]
+
+
+def test_load_rules_precedence(tmp_path):
+    p = tmp_path / "r.toml"
+    p.write_text('default_dictionary = "DICT_5X5_100"\n[[rule]]\nselect = "IfcWall"\nrole = "wall"\n')
+    r = load_rules(p, extra=[Rule(select="IfcSlab", role="ignore")])
+    assert r.default_dictionary == "DICT_5X5_100"
+    assert [x.select for x in r.rule] == ["IfcWall", "IfcSlab"]
