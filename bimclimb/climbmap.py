@@ -123,23 +123,22 @@ class ClimbingMap(_Model):
     def to_json(self) -> str:
         """Deterministic JSON text (same map, same bytes): one wall, marker or frame per line,
         so two maps of one building diff line by line."""
-        data = self.model_dump(mode="json", by_alias=True)
+        head = self.model_dump(mode="json", by_alias=True, exclude={"walls", "markers", "frames"})
         lines = ["{"]
-        keys = list(data)
-        for k, key in enumerate(keys):
-            value = data[key]
-            comma = "," if k < len(keys) - 1 else ""
-            if isinstance(value, list):
-                if not value:
-                    lines.append(f" {json.dumps(key)}: []{comma}")
-                    continue
-                lines.append(f" {json.dumps(key)}: [")
-                entries = [_compact(e) for e in value]
-                lines.extend(f"  {e}," for e in entries[:-1])
-                lines.append(f"  {entries[-1]}")
-                lines.append(f" ]{comma}")
-            else:
-                lines.append(f" {json.dumps(key)}: {_compact(value)}{comma}")
+        lines.extend(f" {json.dumps(key)}: {_compact(value)}," for key, value in head.items())
+        groups = [("walls", self.walls), ("markers", self.markers), ("frames", self.frames)]
+        for k, (key, entries) in enumerate(groups):
+            comma = "," if k < len(groups) - 1 else ""
+            if not entries:
+                lines.append(f" {json.dumps(key)}: []{comma}")
+                continue
+            # walls, markers and frames hold only JSON types (no aliases, no nested
+            # models): their field dicts serialise as they are, in field order
+            text = [_compact(e.__dict__) for e in entries]
+            lines.append(f" {json.dumps(key)}: [")
+            lines.extend(f"  {t}," for t in text[:-1])
+            lines.append(f"  {text[-1]}")
+            lines.append(f" ]{comma}")
         lines.append("}")
         return "\n".join(lines) + "\n"
 

@@ -205,6 +205,7 @@ def _frame_zone(p0, p1, radius: float, n: np.ndarray, offset: float, right, up):
 def _grid_points(region, per_panel: int | None, spacing: float | None) -> list[np.ndarray]:
     """Target centres in ``region`` (the allowed centres): a centred grid."""
     import shapely
+    import shapely.ops
 
     minx, miny, maxx, maxy = region.bounds
     w, h = maxx - minx, maxy - miny
@@ -245,7 +246,6 @@ def _grid_points(region, per_panel: int | None, spacing: float | None) -> list[n
 
 def _sites_on_face(pf, face, side: str, opts: PlaceOptions, frames, existing, notes: Callable[[str], None]):
     import shapely
-    import shapely.ops  # noqa: F401  (nearest_points)
 
     from .sheets import wall_axes
 
@@ -255,12 +255,10 @@ def _sites_on_face(pf, face, side: str, opts: PlaceOptions, frames, existing, no
     region = _face_region(face, right, up)
     half = opts.size / 2
     free = region.buffer(-opts.margin, quad_segs=16) if opts.margin > 0 else region
-    minx, miny, maxx, maxy = region.bounds
-    reach = max(maxx - minx, maxy - miny)
     blocks = []
     for cyl in frames:
         zone = _frame_zone(cyl.p0, cyl.p1, cyl.radius + opts.margin + opts.thickness, n, face.offset, right, up)
-        if zone is not None and zone.distance(region) < reach:
+        if zone is not None and zone.intersects(region):
             blocks.append(zone)
     for corners in existing:
         blocks.append(shapely.Polygon(np.c_[corners @ right, corners @ up]).buffer(opts.margin, join_style="mitre"))
@@ -397,7 +395,7 @@ def place_markers(
     from .compiler.frames import extract_frames
     from .compiler.geometry import element_shapes, placement_origins
     from .compiler.markers import extract_markers
-    from .compiler.pipeline import _building_centre
+    from .compiler.pipeline import building_centre
     from .compiler.walls import LargeFaceFinder, choose_walls, extract_panel_faces
     from .rules import Rules
 
@@ -419,7 +417,7 @@ def place_markers(
     existing, _ = extract_markers(cls.markers, shapes, panel_faces, finder)
     frame_out, _ = extract_frames(cls.frames, "frame", shapes)
     frames = [fo.cylinder for fo in frame_out]
-    centre = _building_centre(shapes, placement_origins(f, cls.context, model.unit_scale))
+    centre = building_centre(shapes, placement_origins(f, cls.context, model.unit_scale))
     faces_with_markers: dict[int, set[int]] = {}
     for m in existing:
         faces_with_markers.setdefault(m.panel_index, set()).add(m.face_index)

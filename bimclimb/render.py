@@ -66,11 +66,28 @@ class RenderOptions:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], origin: str = "options") -> "RenderOptions":
-        names = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - names)
+        defaults = {f.name: f.default for f in fields(cls)}
+        unknown = sorted(set(data) - set(defaults))
         if unknown:
             raise InputError(f"{origin}: unknown render option {unknown[0]!r}")
-        return cls(**data)
+        values = {}
+        for key, value in data.items():
+            kind = type(defaults[key])
+            if kind is bool:
+                ok = isinstance(value, bool)
+            elif kind is int:
+                ok = isinstance(value, int) and not isinstance(value, bool)
+            elif kind is float:
+                ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+                value = float(value) if ok else value
+            else:
+                ok = isinstance(value, kind)
+            if not ok:
+                raise InputError(f"{origin}: render option {key} must be {kind.__name__}, not {value!r}")
+            values[key] = value
+        opts = cls(**values)
+        opts.validate()
+        return opts
 
     def validate(self) -> None:
         if not (1 <= int(self.supersample) <= 16):

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 
-import ifcopenshell
 import ifcopenshell.util.element as uel
 import pytest
 from click.testing import CliRunner

@@ -28,7 +28,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-viser = pytest.importorskip("viser")
+import viser  # noqa: E402
 from viser import transforms as vtf  # noqa: E402
 
 from bimclimb.cli import main  # noqa: E402

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import math
-import os
 import re
 import shutil
 import subprocess
@@ -39,10 +38,7 @@ DPI = 600
 def _need(tool: str) -> str:
     path = shutil.which(tool)
     if path is None:
-        msg = f"{tool} not found: apt-get install poppler-utils"
-        if os.environ.get("CI"):
-            pytest.fail(msg)
-        pytest.skip(msg)
+        pytest.fail(f"{tool} not found: `make test` installs it (scripts/system-deps.sh, poppler-utils)")
     return path
 
 

@@ -22,22 +22,35 @@ def _r(a) -> list:
     return out.tolist()
 
 
-def _key(p: np.ndarray) -> tuple:
-    """Order of points: lowest z first, then y, then x (rounded so noise cannot flip it)."""
-    q = np.round(np.asarray(p, dtype=float), 9)
-    return (q[2], q[1], q[0])
+# Order of points: lowest z first, then y, then x, on coordinates rounded to 1e-9 m so
+# noise cannot flip it.
 
 
 def canonical_polygon(poly: np.ndarray) -> np.ndarray:
-    """The same cyclic polygon starting at its lowest vertex (see :func:`_key`), so both
-    geometry paths write the same bytes."""
-    start = min(range(poly.shape[0]), key=lambda i: _key(poly[i]))
-    return np.roll(poly, -start, axis=0)
+    """The same cyclic polygon starting at its lowest vertex, so both geometry paths write
+    the same bytes."""
+    q = np.round(poly, 9)
+    start = int(np.lexsort((q[:, 0], q[:, 1], q[:, 2]))[0])
+    return np.concatenate([poly[start:], poly[:start]]) if start else poly
 
 
 def canonical_ends(p0: np.ndarray, p1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """A cylinder's ends with the lower one first."""
-    return (p0, p1) if _key(p0) <= _key(p1) else (p1, p0)
+    """Cylinder ends ``(n, 3)`` each, swapped row by row so the lower end comes first."""
+    a, b = np.round(p0, 9), np.round(p1, 9)
+    swap = (b[:, 2] < a[:, 2]) | ((b[:, 2] == a[:, 2]) & ((b[:, 1] < a[:, 1]) | ((b[:, 1] == a[:, 1]) & (b[:, 0] < a[:, 0]))))
+    return np.where(swap[:, None], p1, p0), np.where(swap[:, None], p0, p1)
+
+
+def _trusted(cls, **fields):
+    """A model from values the stages have already typed and checked, without pydantic's
+    per-field work (``model_construct`` costs about 3x more): every field is given, in
+    declaration order, so the instance equals a validated one field for field."""
+    m = cls.__new__(cls)
+    object.__setattr__(m, "__dict__", fields)
+    object.__setattr__(m, "__pydantic_fields_set__", set(fields))
+    object.__setattr__(m, "__pydantic_extra__", None)
+    object.__setattr__(m, "__pydantic_private__", None)
+    return m
 
 
 def _unit(n: np.ndarray) -> list[float]:
@@ -58,13 +71,13 @@ def assemble(source: Source, walls: list[WallPart], markers: list[MarkerOut], fr
     for m in sorted(markers, key=lambda m: (m.spec.dictionary, m.spec.marker_id)):
         candidates = wall_ids.get((m.panel_index, m.face_index), [])
         centre = m.corners.mean(axis=0)
-        wall_id = next(
+        wall_id = candidates[0] if len(candidates) == 1 else next(
             (i for i in candidates if point_in_convex(centre, walls[i].polygon, walls[i].normal, 1e-6)),
             candidates[0] if candidates else -1,
         )
         by_wall.setdefault(wall_id, []).append(m.spec.marker_id)
         marker_models.append(
-            Marker.model_construct(
+            _trusted(Marker,
                 id=m.spec.marker_id,
                 dictionary=m.spec.dictionary,
                 size=round(m.size, DIGITS),
@@ -79,7 +92,7 @@ def assemble(source: Source, walls: list[WallPart], markers: list[MarkerOut], fr
             )
         )
     wall_models = [
-        Wall.model_construct(
+        _trusted(Wall,
             id=i,
             guid=w.info.guid,
             part=w.part,
@@ -97,13 +110,13 @@ def assemble(source: Source, walls: list[WallPart], markers: list[MarkerOut], fr
         for i, w in enumerate(walls)
     ]
     frames = sorted(frames, key=lambda f: (f.kind, f.info.guid))
-    ends = [canonical_ends(f.cylinder.p0, f.cylinder.p1) for f in frames]
-    # round every end and radius in one call each (thousands of members)
-    p0s = _r(np.array([e[0] for e in ends]).reshape(-1, 3))
-    p1s = _r(np.array([e[1] for e in ends]).reshape(-1, 3))
+    # order and round every end and radius in one call each (thousands of members)
+    e0, e1 = canonical_ends(np.array([f.cylinder.p0 for f in frames]).reshape(-1, 3),
+                            np.array([f.cylinder.p1 for f in frames]).reshape(-1, 3))
+    p0s, p1s = _r(e0), _r(e1)
     radii = _r(np.array([f.cylinder.radius for f in frames], dtype=float))
     frame_models = [
-        Frame.model_construct(
+        _trusted(Frame,
             id=i,
             guid=f.info.guid,
             name=f.info.name,

@@ -11,7 +11,7 @@ import ifcopenshell
 import ifcopenshell.util.element as uel
 
 from ..errors import ModelError, RulesError
-from ..markers_dict import dictionary_size
+from ..markers_dict import DICTIONARIES, canonical_name, dictionary_size
 from ..rules import NEVER, Rules
 from .load import LoadedModel
 
@@ -231,21 +231,32 @@ class _StoreyLookup:
 
     def __call__(self, el) -> str | None:
         key = el.id()
-        if key in self.cache:
-            return self.cache[key]
+        hit = self.cache.get(key, _MISSING)
+        if hit is not _MISSING:
+            return hit
+        path = []
         value = None
         node = el
         for _ in range(32):
             nid = node.id()
-            if node.is_a("IfcBuildingStorey"):
-                value = node.Name
+            hit = self.cache.get(nid, _MISSING)
+            if hit is not _MISSING:
+                value = hit
+                break
+            path.append(nid)
+            if node.is_a() == "IfcBuildingStorey":
+                value = node[_NAME]
                 break
             nxt = self.container.get(nid) or self.parent.get(nid)
             if nxt is None:
                 break
             node = nxt
-        self.cache[key] = value
+        for nid in path:  # every node on the way has the same storey
+            self.cache[nid] = value
         return value
+
+
+_MISSING = object()
 
 
 def _info(el, storeys: _StoreyLookup, container: str | None) -> ElementInfo:
@@ -259,6 +270,13 @@ def _info(el, storeys: _StoreyLookup, container: str | None) -> ElementInfo:
     )
 
 
+# positions, the same in IFC2X3, IFC4 and IFC4X3: IfcPropertySingleValue (Name,
+# Description, NominalValue, Unit); IfcPropertySet (GlobalId, OwnerHistory, Name,
+# Description, HasProperties); IfcRelDefinesByProperties (..., RelatedObjects,
+# RelatingPropertyDefinition)
+_PROP_NAME, _PROP_VALUE, _PSET_NAME, _PSET_PROPS, _REL_OBJECTS = 0, 2, 2, 4, 4
+
+
 def _find_markers(model: LoadedModel, rules: Rules, storeys: _StoreyLookup, issues: list[Issue]) -> list[MarkerSpec]:
     """Elements carrying the marker property in any property set (found from the property
     side, so the cost does not grow with the number of elements)."""
@@ -266,37 +284,42 @@ def _find_markers(model: LoadedModel, rules: Rules, storeys: _StoreyLookup, issu
     prop_name = rules.marker_property
     found: dict[int, MarkerSpec] = {}
     for prop in f.by_type("IfcPropertySingleValue"):
-        if prop.Name != prop_name:
+        if prop[_PROP_NAME] != prop_name:
             continue
         for pset in f.get_inverse(prop):
-            if not pset.is_a("IfcPropertySet"):
+            if pset.is_a() != "IfcPropertySet":
                 continue
             for rel in f.get_inverse(pset):
-                if not rel.is_a("IfcRelDefinesByProperties"):
+                if rel.is_a() != "IfcRelDefinesByProperties":
                     continue
-                objs = rel.RelatedObjects
-                for el in objs:
-                    if not el.is_a("IfcElement") or el.id() in found:
+                for el in rel[_REL_OBJECTS]:
+                    if el.id() in found or not el.is_a("IfcElement"):
                         continue
                     found[el.id()] = _marker_spec(model, rules, el, pset, prop, storeys)
     return list(found.values())
 
 
+def _value(prop):
+    v = prop[_PROP_VALUE]
+    return None if v is None else v.wrappedValue
+
+
 def _marker_spec(model: LoadedModel, rules: Rules, el, pset, prop, storeys: _StoreyLookup) -> MarkerSpec:
-    raw = prop.NominalValue.wrappedValue if prop.NominalValue is not None else None
+    raw = _value(prop)
+    guid = el[_GLOBAL_ID]
     try:
         if isinstance(raw, float) and not raw.is_integer():
             raise ValueError
         marker_id = int(str(raw).strip()) if not isinstance(raw, (int, float)) else int(raw)
     except (TypeError, ValueError):
-        raise ModelError(f"marker {el.GlobalId} ({el.is_a()}): {rules.marker_property} {raw!r} is not an integer") from None
-    values = {p.Name: p for p in pset.HasProperties if p.is_a("IfcPropertySingleValue")}
+        raise ModelError(f"marker {guid} ({el.is_a()}): {rules.marker_property} {raw!r} is not an integer") from None
+    values = {p[_PROP_NAME]: p for p in pset[_PSET_PROPS] if p.is_a() == "IfcPropertySingleValue"}
     psets = None
 
     def lookup(name: str):
         nonlocal psets
-        if name in values and values[name].NominalValue is not None:
-            return values[name].NominalValue.wrappedValue
+        if name in values and values[name][_PROP_VALUE] is not None:
+            return _value(values[name])
         if psets is None:
             psets = uel.get_psets(el)
         for props in psets.values():
@@ -312,14 +335,11 @@ def _marker_spec(model: LoadedModel, rules: Rules, el, pset, prop, storeys: _Sto
         try:
             size = float(size_raw) * model.unit_scale
         except (TypeError, ValueError):
-            raise ModelError(f"marker {el.GlobalId}: Size {size_raw!r} is not a number") from None
-    n = dictionary_size(dictionary)
-    if n is None:
-        from ..markers_dict import DICTIONARIES
-
-        raise ModelError(
-            f"marker {el.GlobalId}: unknown dictionary {dictionary!r} (valid: {', '.join(DICTIONARIES)})"
-        )
+            raise ModelError(f"marker {guid}: Size {size_raw!r} is not a number") from None
+    canonical = canonical_name(dictionary)
+    if canonical is None:
+        raise ModelError(f"marker {guid}: unknown dictionary {dictionary!r} (valid: {', '.join(DICTIONARIES)})")
+    n = dictionary_size(canonical)
     if marker_id < 0 or marker_id >= n:
-        raise ModelError(f"marker {el.GlobalId}: id {marker_id} outside {dictionary} (ids 0..{n - 1})")
-    return MarkerSpec(_info(el, storeys, None), marker_id, dictionary, size, pset.Name)
+        raise ModelError(f"marker {guid}: id {marker_id} outside {canonical} (ids 0..{n - 1})")
+    return MarkerSpec(_info(el, storeys, None), marker_id, canonical, size, pset[_PSET_NAME])

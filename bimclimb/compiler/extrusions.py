@@ -61,22 +61,6 @@ class _Unsupported(Exception):
     pass
 
 
-class _Attrs:
-    """Positional attribute access (``entity[i]``, about 2.5x faster than ``getattr`` in
-    ifcopenshell 0.9), with the index of each (class, attribute) looked up once."""
-
-    def __init__(self, model_file: ifcopenshell.file):
-        self.schema = ifcopenshell.schema_by_name(model_file.schema_identifier)
-        self.index: dict[tuple[str, str], int] = {}
-
-    def __call__(self, entity, name: str):
-        key = (entity.is_a(), name)
-        i = self.index.get(key)
-        if i is None:
-            i = self.index[key] = self.schema.declaration_by_name(key[0]).attribute_index(name)
-        return entity[i]
-
-
 class PlacementResolver:
     """World matrices of ``IfcLocalPlacement`` chains and of axis placements, each entity
     computed once (placements, directions and points are shared across elements)."""
@@ -232,24 +216,31 @@ def _cto3d(op, scale: float) -> np.ndarray:
     return m
 
 
+# Attribute positions, the same in IFC2X3, IFC4 and IFC4X3 (reading by position is about
+# 2.5x faster than by name in ifcopenshell 0.9, and this is the hot loop of large models):
+_PRODUCT_PLACEMENT, _PRODUCT_SHAPE = 5, 6  # IfcProduct
+_SHAPE_REPRESENTATIONS = 2  # IfcProductDefinitionShape
+_REP_IDENTIFIER, _REP_ITEMS = 1, 3  # IfcShapeRepresentation
+_SOLID_AREA, _SOLID_POSITION, _SOLID_DIRECTION, _SOLID_DEPTH = 0, 1, 2, 3  # IfcExtrudedAreaSolid
+
+
 class PrismReader:
     """Reads right prisms from IFC parameters; caches profiles, placements and directions."""
 
     def __init__(self, model_file: ifcopenshell.file, unit_scale: float):
         self.scale = unit_scale
         self.placements = PlacementResolver(unit_scale)
-        self.attr = _Attrs(model_file)
         self.profiles: dict[int, tuple] = {}
         self.mapped: dict[int, tuple] = {}
+        self.directions: dict[int, tuple] = {}
         self.with_features = _elements_with_features(model_file)
 
     def _body_item(self, product):
-        a = self.attr
-        reps = [r for r in a(a(product, "Representation"), "Representations")
-                if a(r, "RepresentationIdentifier") == "Body" and a(r, "Items")]
+        reps = [r for r in product[_PRODUCT_SHAPE][_SHAPE_REPRESENTATIONS]
+                if r[_REP_IDENTIFIER] == "Body" and r[_REP_ITEMS]]
         if len(reps) != 1:
             raise _Unsupported("not one body representation")
-        items = a(reps[0], "Items")
+        items = reps[0][_REP_ITEMS]
         if len(items) != 1:
             raise _Unsupported("body is not one item")
         item = items[0]
@@ -285,23 +276,21 @@ class PrismReader:
         """The right prism of ``product``'s body, or :class:`_Unsupported`."""
         if product.id() in self.with_features:
             raise _Unsupported("openings or projections")
-        a = self.attr
         item, mapped = self._body_item(product)
         if item.is_a() != "IfcExtrudedAreaSolid":
             raise _Unsupported(item.is_a())
-        direction = a(item, "ExtrudedDirection")
-        dkey = direction.id()
-        d = self.placements.axes.get(-dkey)
+        direction = item[_SOLID_DIRECTION]
+        d = self.directions.get(direction.id())
         if d is None:
-            d = self.placements.axes[-dkey] = np.array(_unit(direction.DirectionRatios))
+            d = self.directions[direction.id()] = _unit(direction[0])
         if abs(d[2] - 1.0) > 1e-12:
             raise _Unsupported("oblique extrusion")
-        depth = float(a(item, "Depth")) * self.scale
+        depth = float(item[_SOLID_DEPTH]) * self.scale
         if depth <= 0:
             raise _Unsupported("zero depth")
-        pts, radius, pkey = self._profile(a(item, "SweptArea"))
-        placement = self.placements(a(product, "ObjectPlacement"))
-        solid = self.placements.axis(a(item, "Position"))
+        pts, radius, pkey = self._profile(item[_SOLID_AREA])
+        placement = self.placements(product[_PRODUCT_PLACEMENT])
+        solid = self.placements.axis(item[_SOLID_POSITION])
         matrix = placement @ solid if mapped is None else placement @ mapped @ solid
         return Prism(key=f"{pkey}/{depth:.12g}", placement=placement, matrix=matrix, profile=pts, depth=depth, radius=radius)
 

@@ -55,7 +55,7 @@ def _marker_quads(spec: MarkerSpec, shape: Shape, finder: LargeFaceFinder):
 
 
 def _square_size(guid: str, quad: np.ndarray) -> float:
-    sides = np.linalg.norm(np.roll(quad, -1, axis=0) - quad, axis=1)
+    sides = np.linalg.norm(np.concatenate([quad[1:], quad[:1]]) - quad, axis=1)
     diag = np.linalg.norm(quad[2] - quad[0]), np.linalg.norm(quad[3] - quad[1])
     s = float(sides.mean())
     if np.abs(sides - s).max() > TOL.marker_square or abs(diag[0] - diag[1]) > TOL.marker_square * 1.5:

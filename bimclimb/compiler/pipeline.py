@@ -86,7 +86,7 @@ def compile_model(
     envelopes, env_issues = extract_frames(cls.envelopes, "envelope", meshes)
     issues += frame_issues + env_issues
     clock.lap("frames")
-    centre = _building_centre(meshes, placement_origins(model.file, cls.context, model.unit_scale))
+    centre = building_centre(meshes, placement_origins(model.file, cls.context, model.unit_scale))
     faces_with_markers: dict[int, set[int]] = {}
     for m in markers:
         faces_with_markers.setdefault(m.panel_index, set()).add(m.face_index)
@@ -122,7 +122,7 @@ def compile_model(
     return CompileResult(climbing_map, report)
 
 
-def _building_centre(meshes, context: np.ndarray) -> np.ndarray:
+def building_centre(meshes, context: np.ndarray) -> np.ndarray:
     """Mean of the vertex centroids of every selected element and of the placement origins
     of a sample of the other building elements (walls, slabs, spaces): the side of a panel
     facing away from it is its exterior."""

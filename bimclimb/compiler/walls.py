@@ -102,7 +102,8 @@ def _prism_local_faces(prism: Prism) -> list[_LocalFace]:
     P = prism.profile
     d = prism.depth
     k = P.shape[0]
-    area2 = float((P[:, 0] * np.roll(P[:, 1], -1) - np.roll(P[:, 0], -1) * P[:, 1]).sum())
+    Pn = np.concatenate([P[1:], P[:1]])
+    area2 = float((P[:, 0] * Pn[:, 1] - Pn[:, 0] * P[:, 1]).sum())
     top = np.c_[P, np.full(k, d)]
     bottom = np.c_[P, np.zeros(k)][::-1]
     faces: list[_LocalFace] = [

@@ -144,20 +144,18 @@ def face_polygons(
 def drop_collinear(pts: np.ndarray, tol: float = TOL.collinear) -> np.ndarray:
     """Remove vertices of a closed 2D ring ``(k, 2)`` that lie on the segment of their
     neighbours (and repeated vertices)."""
-    changed = True
-    while changed and pts.shape[0] > 3:
-        changed = False
-        prev = np.roll(pts, 1, axis=0)
-        nxt = np.roll(pts, -1, axis=0)
+    while pts.shape[0] > 3:
+        prev = np.concatenate([pts[-1:], pts[:-1]])
+        nxt = np.concatenate([pts[1:], pts[:1]])
         a = pts - prev
         b = nxt - pts
         cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-        scale = np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1)
-        bad = (np.abs(cross) <= tol * np.maximum(scale, 1e-300)) | (np.linalg.norm(a, axis=1) < TOL.snap)
-        if bad.any():
-            first = int(np.flatnonzero(bad)[0])
-            pts = np.delete(pts, first, axis=0)
-            changed = True
+        la = np.sqrt(a[:, 0] ** 2 + a[:, 1] ** 2)
+        lb = np.sqrt(b[:, 0] ** 2 + b[:, 1] ** 2)
+        bad = (np.abs(cross) <= tol * np.maximum(la * lb, 1e-300)) | (la < TOL.snap)
+        if not bad.any():
+            break
+        pts = np.delete(pts, int(np.flatnonzero(bad)[0]), axis=0)
     return pts
 
 
@@ -308,7 +306,7 @@ def point_in_convex(point: np.ndarray, polygon: np.ndarray, normal: np.ndarray, 
     """True when ``point: (3,)`` projected on the polygon's plane lies inside the convex
     ``polygon: (k, 3)`` (CCW about ``normal``), allowing ``margin`` metres outside."""
     p = np.asarray(polygon, dtype=float)
-    edges = np.roll(p, -1, axis=0) - p
+    edges = np.concatenate([p[1:], p[:1]]) - p
     inward = cross_rows(np.broadcast_to(normal, edges.shape), edges)
     inward /= np.linalg.norm(inward, axis=1, keepdims=True)
     return bool((((point - p) * inward).sum(axis=1) >= -margin).all())

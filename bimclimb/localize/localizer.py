@@ -115,8 +115,10 @@ class _Det:
 
 
 def default_detector_parameters(refine: str = "edges"):
-    """Detector parameters: OpenCV's defaults with the corner refinement for ``refine``
-    (the edge refinement runs after detection, so the detector itself does none)."""
+    """Detector parameters.  For ``refine="edges"``: no refinement in the detector (the edge
+    fit follows) and adaptive-threshold windows of 13 and 23 px (OpenCV's 3 px window mostly
+    finds noise); the image is also smoothed by a 3x3 Gaussian first (the paper's
+    IMAGEFILTER).  Other refinements: OpenCV's defaults with that corner refinement method."""
     import cv2
 
     p = cv2.aruco.DetectorParameters()
@@ -127,6 +129,10 @@ def default_detector_parameters(refine: str = "edges"):
         "contour": cv2.aruco.CORNER_REFINE_CONTOUR,
         "apriltag": cv2.aruco.CORNER_REFINE_APRILTAG,
     }[refine]
+    if refine == "edges":
+        p.adaptiveThreshWinSizeMin = 13
+        p.adaptiveThreshWinSizeMax = 23
+        p.adaptiveThreshWinSizeStep = 10
     return p
 
 
@@ -143,7 +149,8 @@ class Localizer:
     def __init__(self, climbing_map: ClimbingMap, camera: Camera, T_camera_end: np.ndarray | None = None,
                  method: str = "fused", refine: str = "edges", rescale: bool = False,
                  max_reprojection_px: float = 2.0, consistency_px: float = 6.0,
-                 detector_parameters=None):
+                 detector_parameters=None, prefilter: bool | None = None, fallback: bool = True,
+                 polish: bool = True):
         import cv2
 
         if method not in METHODS:
@@ -158,6 +165,7 @@ class Localizer:
         self.rescale = rescale
         self.max_reprojection_px = float(max_reprojection_px)
         self.consistency_px = float(consistency_px)
+        self.polish = bool(polish)
         self.map_warnings: list[str] = []
         self._markers: dict[tuple[str, int], Marker] = {}
         self._T_world_marker: dict[tuple[str, int], np.ndarray] = {}
@@ -184,9 +192,18 @@ class Localizer:
             dicts.append(cv2.aruco.getPredefinedDictionary(code))
         self._n_modules = [d.markerSize + 2 for d in dicts]
         params = detector_parameters or default_detector_parameters(refine)
+        self.prefilter = prefilter if prefilter is not None else (refine == "edges" and detector_parameters is None)
         self._detector = cv2.aruco.ArucoDetector(dicts[0], params)
         if len(dicts) > 1:
             self._detector.setDictionaries(dicts)
+        # second chance when nothing the map knows was found: OpenCV's defaults on the raw image
+        self._fallback = None
+        if fallback and (self.prefilter or detector_parameters is None and refine == "edges"):
+            fp = cv2.aruco.DetectorParameters()
+            fp.cornerRefinementMethod = params.cornerRefinementMethod
+            self._fallback = cv2.aruco.ArucoDetector(dicts[0], fp)
+            if len(dicts) > 1:
+                self._fallback.setDictionaries(dicts)
         self._cameras: dict[tuple[int, int], Camera] = {(camera.width, camera.height): camera}
 
     # ------------------------------------------------------------------------------------------
@@ -205,12 +222,17 @@ class Localizer:
         self._cameras[(width, height)] = cam
         return cam
 
-    def detect(self, gray: np.ndarray):
+    def detect(self, gray: np.ndarray, detector=None, prefilter: bool | None = None):
         """Raw detections: list of (dictionary name, id, corners (4, 2) observed pixels)."""
+        import cv2
+
+        det = detector or self._detector
+        prefilter = self.prefilter if prefilter is None else prefilter
+        img = cv2.GaussianBlur(gray, (3, 3), 0) if prefilter else gray
         if len(self._dict_names) > 1:
-            corners, ids, _, dict_idx = self._detector.detectMarkersMultiDict(gray)
+            corners, ids, _, dict_idx = det.detectMarkersMultiDict(img)
         else:
-            corners, ids, _ = self._detector.detectMarkers(gray)
+            corners, ids, _ = det.detectMarkers(img)
             dict_idx = [0] * (0 if ids is None else len(ids))
         out = []
         if ids is None:
@@ -229,7 +251,6 @@ class Localizer:
 
     # ------------------------------------------------------------------------------------------
     def _locate(self, image, name, prior) -> PoseRecord:
-        import cv2
 
         gray = to_gray(image, name)
         h, w = gray.shape
@@ -237,7 +258,10 @@ class Localizer:
         K = cam.K
         rec = PoseRecord(image=name, ok=False, method=self.method)
         dets: list[_Det] = []
-        for dname, mid, raw in self.detect(gray):
+        found = self.detect(gray)
+        if self._fallback is not None and not any(k[:2] in self._markers for k in found):
+            found = self.detect(gray, self._fallback, prefilter=False)
+        for dname, mid, raw in found:
             mk = self._markers.get((dname, mid))
             if mk is None:
                 rec.rejected.append({"id": mid, "dictionary": dname, "reason": "not in map"})
@@ -328,6 +352,15 @@ class Localizer:
         cx, cy = (cam.width - 1) / 2.0, (cam.height - 1) / 2.0
         d = min(dets, key=lambda d: float(np.hypot(*(d.raw.mean(axis=0) - (cx, cy)))))
         sol = self._pick(d, prior)
+        if sol is not None and self.polish and prior is None and len(d.solutions) > 1:
+            obj = square_points(d.marker.size)
+            cands = [refine_joint(T, obj, d.ideal, cam.K) for T, _ in d.solutions[:2]]
+            errs = [rms(project(T, cam.K, obj), d.ideal) for T in cands]
+            sol = (cands[int(np.argmin(errs))], float(min(errs)))
+        elif sol is not None and self.polish:
+            obj = square_points(d.marker.size)
+            T = refine_joint(sol[0], obj, d.ideal, cam.K)
+            sol = (T, rms(project(T, cam.K, obj), d.ideal))
         if sol is None:
             rec.rejected.append({"id": int(d.marker.id), "dictionary": d.marker.dictionary,
                                  "reason": "no pose (IPPE failed)"})
@@ -379,6 +412,16 @@ class Localizer:
             if best is None or key > best[0]:
                 best = (key, i, T_wc, inl, why)
         _, i_ref, T_wc, inl, why = best
+        if len(inl) == 1 and prior is None and len(dets[i_ref].solutions) > 1:
+            # a lone marker: if its two IPPE solutions fit about as well, polish both and keep
+            # the better (the ordering of unpolished solutions is noise when they are close)
+            d = dets[i_ref]
+            (T1, e1), (T2, e2) = d.solutions[:2]
+            if e2 < 2.0 * e1 + 0.1:
+                obj = square_points(d.marker.size)
+                cands = [refine_joint(T, obj, d.ideal, K) for T in (T1, T2)]
+                errs = [rms(project(T, K, obj), d.ideal) for T in cands]
+                T_wc = self._world_T_camera(d, cands[int(np.argmin(errs))])
         for j, reason in why.items():
             d = dets[j]
             rec.rejected.append({"id": int(d.marker.id), "dictionary": d.marker.dictionary, "reason": reason})

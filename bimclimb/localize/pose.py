@@ -55,7 +55,7 @@ def rms(a: np.ndarray, b: np.ndarray) -> float:
 
 def ippe_square(ideal: np.ndarray, size: float, K: np.ndarray) -> list[tuple[np.ndarray, float]]:
     """Both IPPE solutions ``[(T_camera_marker, rms_px), ...]`` for a square marker of side
-    ``size`` seen at ``ideal (4, 2)``, each polished by Levenberg-Marquardt, best first.
+    ``size`` seen at ``ideal (4, 2)``, best first (not polished: see :func:`refine_joint`).
     Solutions that put the marker behind the camera or facing away are dropped."""
     import cv2
 
@@ -67,7 +67,6 @@ def ippe_square(ideal: np.ndarray, size: float, K: np.ndarray) -> list[tuple[np.
         return []
     out = []
     for rv, tv in zip(rvecs, tvecs):
-        rv, tv = cv2.solvePnPRefineLM(obj, img, K, None, rv.copy(), tv.copy(), criteria=_LM_CRITERIA)
         T = to_transform(rv, tv)
         if not faces_camera(T):
             continue
@@ -94,21 +93,42 @@ def refine_joint(T_camera_ref: np.ndarray, obj_ref: np.ndarray, ideal: np.ndarra
     return to_transform(rv, tv)
 
 
+def _skew(v: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
 def covariance_end(T_camera_ref: np.ndarray, obj_ref: np.ndarray, ideal: np.ndarray, K: np.ndarray,
                    T_world_ref: np.ndarray, T_camera_end: np.ndarray, sigma_floor_px: float = 0.05):
-    """Covariance of ``T_world_end``'s [x, y, z, rx, ry, rz] (metres; radians of a rotation
-    vector applied on the left, in the world frame) from the PnP Jacobian:
-    ``sigma^2 (J^T J)^-1`` with ``sigma^2`` the residual variance (at least ``sigma_floor_px``^2),
-    propagated through ``T_world_end = T_world_ref . T_camera_ref^-1 . T_camera_end``.
-    Returns (cov 6x6, sigma_px)."""
-    import cv2
+    """Covariance of ``T_world_end`` as [x, y, z, rx, ry, rz] -- the end's position (m) and a
+    small rotation (rad) applied on the left, in the world frame -- from the PnP Jacobian:
+    ``sigma^2 (J^T J)^-1`` with ``sigma^2`` the residual variance (2n - 6 degrees of freedom,
+    at least ``sigma_floor_px``^2), propagated through
+    ``T_world_end = T_world_ref . T_camera_ref^-1 . T_camera_end``.  Returns (cov, sigma_px).
 
-    rv, tv = to_rvec(T_camera_ref)
-    obj = np.ascontiguousarray(obj_ref, dtype=np.float64)
-    proj, J = cv2.projectPoints(obj.reshape(-1, 1, 3), rv, tv, K, None)
-    J = J[:, :6]
-    res = proj.reshape(-1, 2) - ideal
-    n = obj.shape[0]
+    The Jacobian is taken for a perturbation of the camera-frame points
+    ``p_c -> p_c + w x p_c + v`` (analytic; a pinhole in ideal pixels)."""
+    R, t = T_camera_ref[:3, :3], T_camera_ref[:3, 3]
+    pc = obj_ref @ R.T + t
+    X, Y, Z = pc[:, 0], pc[:, 1], pc[:, 2]
+    fx, fy = K[0, 0], K[1, 1]
+    u = fx * X / Z + K[0, 2]
+    v = fy * Y / Z + K[1, 2]
+    res = np.column_stack([u, v]) - ideal
+    n = len(pc)
+    # d(u, v)/d(pc): [[fx/Z, 0, -fx X/Z^2], [0, fy/Z, -fy Y/Z^2]]; d(pc)/d(w, v) = [-[pc]x | I]
+    J = np.zeros((2 * n, 6))
+    iz = 1.0 / Z
+    du = np.column_stack([fx * iz, np.zeros(n), -fx * X * iz * iz])
+    dv = np.column_stack([np.zeros(n), fy * iz, -fy * Y * iz * iz])
+    # a x pc for the rotation columns: d(pc)/dw_k = e_k x pc
+    for k in range(3):
+        e = np.zeros(3)
+        e[k] = 1.0
+        dp = np.cross(e, pc)
+        J[0::2, k] = (du * dp).sum(axis=1)
+        J[1::2, k] = (dv * dp).sum(axis=1)
+    J[0::2, 3:] = du
+    J[1::2, 3:] = dv
     dof = max(2 * n - 6, 1)
     s2 = max(float(np.sum(res * res)) / dof, sigma_floor_px**2)
     JtJ = J.T @ J
@@ -116,24 +136,16 @@ def covariance_end(T_camera_ref: np.ndarray, obj_ref: np.ndarray, ideal: np.ndar
         cov_x = s2 * np.linalg.inv(JtJ)
     except np.linalg.LinAlgError:
         cov_x = s2 * np.linalg.pinv(JtJ)
-    # propagate (rvec, tvec) -> (p_end, rotation of the end) numerically
-    x0 = np.concatenate([rv.ravel(), tv.ravel()])
-
-    def f(x):
-        T = T_world_ref @ invert(to_transform(x[:3], x[3:])) @ T_camera_end
-        return T
-
-    T0 = f(x0)
+    # camera-frame perturbation (w, v) of T_camera_ref -> the end in the world:
+    #   T_world_end' = T_world_camera exp(-(w, v)) T_camera_end
+    #   rotation: -R_wc w; position: [p_end - p_cam]x R_wc w - R_wc v
+    T_wc = T_world_ref @ invert(T_camera_ref)
+    Rwc, pcam = T_wc[:3, :3], T_wc[:3, 3]
+    pend = (T_wc @ T_camera_end)[:3, 3]
     G = np.zeros((6, 6))
-    eps = 1e-7
-    for k in range(6):
-        dx = np.zeros(6)
-        dx[k] = eps
-        Tp, Tm = f(x0 + dx), f(x0 - dx)
-        G[:3, k] = (Tp[:3, 3] - Tm[:3, 3]) / (2 * eps)
-        rp = cv2.Rodrigues(np.ascontiguousarray(Tp[:3, :3] @ T0[:3, :3].T))[0].ravel()
-        rm = cv2.Rodrigues(np.ascontiguousarray(Tm[:3, :3] @ T0[:3, :3].T))[0].ravel()
-        G[3:, k] = (rp - rm) / (2 * eps)
+    G[:3, :3] = _skew(pend - pcam) @ Rwc
+    G[:3, 3:] = -Rwc
+    G[3:, :3] = -Rwc
     cov = G @ cov_x @ G.T
     cov = (cov + cov.T) / 2
     return cov, float(np.sqrt(s2))
