@@ -2,7 +2,8 @@
 
 Each row: the sample model with the same counts of frames, markers and glass
 (samples/table1_NN.ifc), compiled in-process from opening the file to writing the map
-(best of REPEAT runs after one warm-up), beside the paper's milliseconds and the ratio
+(best of REPEAT runs after one warm-up: small models take milliseconds, so many runs
+filter out the noise of a shared machine), beside the paper's milliseconds and the ratio
 paper / ours.  Goal: faster than the paper on every row, at least 20x on rows 6-11.
 Also shown: the same compile with the fast path off (every element meshed by the kernel).
 
@@ -53,7 +54,7 @@ def timed(path: Path, out: Path, fast: bool, repeat: int) -> tuple[float, object
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=7)
+    ap.add_argument("--repeat", type=int, default=25)
     args = ap.parse_args()
     print("Table I (seed 000): in-process compile, best of", args.repeat)
     print(f"{'row':>3} {'frames':>6} {'markers':>7} {'glass':>5} | {'paper ms':>9} {'ours ms':>8} {'ratio':>7} "

@@ -157,25 +157,16 @@ def _order_corners(quad: np.ndarray, normal: np.ndarray, x_axis: np.ndarray) -> 
     an installer expects."""
     z = normal / np.linalg.norm(normal)
     x = x_axis - (x_axis @ z) * z
-    if np.linalg.norm(x) < 1e-9:
+    if x @ x < 1e-18:  # X along the normal: fall back to the first edge
         x = quad[1] - quad[0]
-        x = x - (x @ z) * z
-    x /= np.linalg.norm(x)
-    # snap to the nearest edge direction
-    edges = [quad[(i + 1) % 4] - quad[i] for i in range(4)]
-    dirs = [e / np.linalg.norm(e) for e in edges]
-    x = max(dirs, key=lambda d: d @ x)
+    edges = np.concatenate([quad[1:], quad[:1]]) - quad
+    dirs = edges / np.sqrt((edges**2).sum(axis=1))[:, None]
+    x = dirs[int(np.argmax(dirs @ x))]  # snap to the nearest edge direction
     y = np.array([z[1] * x[2] - z[2] * x[1], z[2] * x[0] - z[0] * x[2], z[0] * x[1] - z[1] * x[0]])
-    c = quad.mean(axis=0)
-    rel = quad - c
+    rel = quad - quad.mean(axis=0)
     u, v = rel @ x, rel @ y
-    order = [
-        int(np.argmax(-u + v)),  # TL
-        int(np.argmax(u + v)),  # TR
-        int(np.argmax(u - v)),  # BR
-        int(np.argmax(-u - v)),  # BL
-    ]
-    return quad[order]
+    # TL, TR, BR, BL: the corners farthest along (-x+y), (x+y), (x-y), (-x-y)
+    return quad[np.argmax(np.stack([v - u, u + v, u - v, -u - v]), axis=1)]
 
 
 def _check_unique(markers: list[MarkerOut]) -> None:

@@ -29,11 +29,19 @@ class FaceCandidate:
     polygons: tuple[tuple[np.ndarray, tuple[np.ndarray, ...]], ...]  # (outer (k,3), holes)
     area: float
     centroid: np.ndarray  # (3,)
-    #: the face split into convex polygons (CCW about normal) with their areas
-    parts: tuple[tuple[np.ndarray, float], ...] = ()
+    #: the face split into convex polygons (CCW about normal) with their areas, in the
+    #: shape's local frame, and that frame (T_world_local)
+    local_parts: tuple[tuple[np.ndarray, float], ...] = ()
+    matrix: np.ndarray | None = None
     holes: int = 0
     #: largest distance of an outer vertex from the centroid (m)
     radius: float = 0.0
+
+    @property
+    def parts(self) -> tuple[tuple[np.ndarray, float], ...]:
+        """Convex parts in world coordinates (computed for the chosen faces only)."""
+        R, t = self.matrix[:3, :3], self.matrix[:3, 3]
+        return tuple((p @ R.T + t, a) for p, a in self.local_parts)
 
 
 @dataclass(frozen=True)
@@ -152,7 +160,8 @@ def _to_world(face: _LocalFace, matrix: np.ndarray, parts=(), extent=None) -> Fa
         polygons=world,
         area=float(area),  # a rigid placement keeps areas
         centroid=R @ c_local + t,
-        parts=tuple((p @ RT + t, a) for p, a in parts),
+        local_parts=parts,
+        matrix=matrix,
         holes=holes,
         radius=radius,
     )

@@ -150,7 +150,7 @@ class Localizer:
                  method: str = "fused", refine: str = "edges", rescale: bool = False,
                  max_reprojection_px: float = 2.0, consistency_px: float = 6.0,
                  detector_parameters=None, prefilter: bool | None = None, fallback: bool = True,
-                 polish: bool = True):
+                 polish: bool = True, min_side_px: float = 20.0, ambiguity_tolerance_m: float = 0.005):
         import cv2
 
         if method not in METHODS:
@@ -166,6 +166,8 @@ class Localizer:
         self.max_reprojection_px = float(max_reprojection_px)
         self.consistency_px = float(consistency_px)
         self.polish = bool(polish)
+        self.min_side_px = float(min_side_px)
+        self.ambiguity_tolerance_m = float(ambiguity_tolerance_m)
         self.map_warnings: list[str] = []
         self._markers: dict[tuple[str, int], Marker] = {}
         self._T_world_marker: dict[tuple[str, int], np.ndarray] = {}
@@ -270,10 +272,15 @@ class Localizer:
                 rec.rejected.append({"id": mid, "dictionary": dname,
                                      "reason": "map: marker faces away from its wall's normal"})
                 continue
+            side = float(np.mean(np.linalg.norm(np.roll(raw, -1, axis=0) - raw, axis=1)))
+            if side < self.min_side_px:
+                rec.rejected.append({"id": mid, "dictionary": dname,
+                                     "reason": f"too small ({side:.0f} px < {self.min_side_px:g} px a side)"})
+                continue
             n_mod = self._n_modules[self._dict_names.index(dname)]
             dets.append(self._refine(gray, cam, mk, raw, n_mod))
         if not dets:
-            rec.reason = "no map marker in view" if not rec.rejected else "no map marker in view (only unknown ids)"
+            rec.reason = "no map marker in view" if not rec.rejected else "no usable map marker in view"
             return rec
         for d in dets:
             d.solutions = ippe_square(d.ideal, float(d.marker.size), K)
@@ -348,44 +355,67 @@ class Localizer:
             rec.ok = True
         return rec
 
+    def _single(self, d: _Det, K: np.ndarray, prior) -> list[tuple[np.ndarray, float]]:
+        """One marker's IPPE solutions, polished by LM (unless ``polish`` is off), distinct,
+        best first -- or, with a prior, the one nearer the prior first."""
+        obj = square_points(d.marker.size)
+        out: list[tuple[np.ndarray, float]] = []
+        for T, e in d.solutions[:2]:
+            if self.polish:
+                T = refine_joint(T, obj, d.ideal, K)
+                if not faces_camera(T):
+                    continue
+                e = rms(project(T, K, obj), d.ideal)
+                if any(_same_pose(T, Q) for Q, _ in out):
+                    continue
+            out.append((T, e))
+        out.sort(key=lambda s: s[1])
+        if prior is not None and len(out) > 1:
+            first = self._pick(_Det(d.marker, d.raw, d.ideal, d.pixels, d.side_px, d.refined, out), prior)
+            out = [first] + [s for s in out if s is not first]
+        return out
+
+    def _ambiguous(self, d: _Det, sols) -> str | None:
+        """Why a lone marker's pose cannot be trusted: its two (distinct, polished) solutions
+        fit about equally well and put the camera far apart; None when it can."""
+        if not self.polish or len(sols) < 2:
+            return None
+        (T1, e1), (T2, e2) = sols[:2]
+        if e2 > 1.5 * e1 + 0.1:
+            return None
+        sep = float(np.linalg.norm(invert(T1)[:3, 3] - invert(T2)[:3, 3]))
+        if sep <= self.ambiguity_tolerance_m:
+            return None
+        return (f"ambiguous pose: its two IPPE solutions fit alike ({e1:.3f} / {e2:.3f} px) "
+                f"and put the camera {sep * 1000:.0f} mm apart")
+
     def _nearest(self, rec, dets, cam, prior) -> PoseRecord:
         cx, cy = (cam.width - 1) / 2.0, (cam.height - 1) / 2.0
         d = min(dets, key=lambda d: float(np.hypot(*(d.raw.mean(axis=0) - (cx, cy)))))
-        sol = self._pick(d, prior)
-        if sol is not None and self.polish and prior is None and len(d.solutions) > 1:
-            obj = square_points(d.marker.size)
-            cands = [refine_joint(T, obj, d.ideal, cam.K) for T, _ in d.solutions[:2]]
-            errs = [rms(project(T, cam.K, obj), d.ideal) for T in cands]
-            sol = (cands[int(np.argmin(errs))], float(min(errs)))
-        elif sol is not None and self.polish:
-            obj = square_points(d.marker.size)
-            T = refine_joint(sol[0], obj, d.ideal, cam.K)
-            sol = (T, rms(project(T, cam.K, obj), d.ideal))
-        if sol is None:
-            rec.rejected.append({"id": int(d.marker.id), "dictionary": d.marker.dictionary,
-                                 "reason": "no pose (IPPE failed)"})
+        sols = self._single(d, cam.K, prior)
+        if not sols:
+            rec.rejected.append(_rej(d, "no pose (IPPE failed)"))
             rec.reason = "no pose for the nearest marker"
             return rec
-        T_cm = sol[0]
-        return self._finish(rec, self._T_world_marker[d.key], T_cm, [d], cam)
+        why = self._ambiguous(d, sols) if prior is None else None
+        if why:
+            rec.rejected.append(_rej(d, why))
+            rec.reason = f"marker {d.marker.id}: {why}"
+            return rec
+        return self._finish(rec, self._T_world_marker[d.key], sols[0][0], [d], cam)
 
     def _fused(self, rec, dets, cam, prior) -> PoseRecord:
         K = cam.K
         # hypotheses: each marker's IPPE solutions, as camera poses in the world
         hyps = []
         for i, d in enumerate(dets):
-            sols = d.solutions
-            if prior is not None and len(sols) > 1:
-                first = self._pick(d, prior)
-                sols = [first] + [s for s in sols if s is not first]
-            for k, (T_cm, e) in enumerate(sols):
+            for k, (T_cm, e) in enumerate(d.solutions):
                 if e > max(self.max_reprojection_px, 3.0):
                     continue
                 hyps.append((i, k, self._world_T_camera(d, T_cm), e))
         if not hyps:
             for d in dets:
-                rec.rejected.append({"id": int(d.marker.id), "dictionary": d.marker.dictionary,
-                                     "reason": "no pose of its own (reprojection error)"})
+                rec.rejected.append(_rej(d, "no pose of its own (reprojection error)"))
             rec.reason = "no marker gives a pose"
             return rec
         best = None
@@ -393,11 +423,11 @@ class Localizer:
             T_cw = invert(T_wc)
             inl, why, score = [], {}, 0.0
             for j, d in enumerate(dets):
-                T_cm = T_cw @ self._T_world_marker[d.key]
                 if j == i:
                     inl.append(j)
                     score += e
                     continue
+                T_cm = T_cw @ self._T_world_marker[d.key]
                 if not faces_camera(T_cm):
                     why[j] = "seen from behind (its front faces away from the camera)"
                     continue
@@ -407,56 +437,61 @@ class Localizer:
                     score += ej
                 else:
                     why[j] = f"inconsistent with the other markers ({ej:.1f} px off)"
-            # more markers first; then prefer the hypothesis from the more trustworthy marker
-            key = (len(inl), -k if prior is not None else 0, dets[i].side_px if len(inl) == 1 else 0.0, -score)
+            # more markers first; a lone marker: the larger one in the image; then the better fit
+            key = (len(inl), dets[i].side_px if len(inl) == 1 else 0.0, -score)
             if best is None or key > best[0]:
                 best = (key, i, T_wc, inl, why)
         _, i_ref, T_wc, inl, why = best
-        if len(inl) == 1 and prior is None and len(dets[i_ref].solutions) > 1:
-            # a lone marker: if its two IPPE solutions fit about as well, polish both and keep
-            # the better (the ordering of unpolished solutions is noise when they are close)
-            d = dets[i_ref]
-            (T1, e1), (T2, e2) = d.solutions[:2]
-            if e2 < 2.0 * e1 + 0.1:
-                obj = square_points(d.marker.size)
-                cands = [refine_joint(T, obj, d.ideal, K) for T in (T1, T2)]
-                errs = [rms(project(T, K, obj), d.ideal) for T in cands]
-                T_wc = self._world_T_camera(d, cands[int(np.argmin(errs))])
         for j, reason in why.items():
-            d = dets[j]
-            rec.rejected.append({"id": int(d.marker.id), "dictionary": d.marker.dictionary, "reason": reason})
+            rec.rejected.append(_rej(dets[j], reason))
         ref = dets[i_ref]
         T_world_ref = self._T_world_marker[ref.key]
         T_ref_world = invert(T_world_ref)
         T_camera_ref = invert(T_wc) @ T_world_ref
         used = [dets[j] for j in inl]
-        for _ in range(3):
+        while len(used) > 1:
             obj = np.vstack([_obj_in(T_ref_world, self._T_world_marker[d.key], d.marker.size) for d in used])
             img = np.vstack([d.ideal for d in used])
             T_camera_ref = refine_joint(T_camera_ref, obj, img, K)
-            if len(used) <= 1:
-                break
             errs = [rms(project(T_camera_ref, K, obj[4 * n:4 * n + 4]), d.ideal) for n, d in enumerate(used)]
-            med = float(np.median(errs))
-            gate = max(self.max_reprojection_px, 4.0 * med)
             worst = int(np.argmax(errs))
-            if errs[worst] <= gate:
-                break
+            if errs[worst] <= max(self.max_reprojection_px, 4.0 * float(np.median(errs))):
+                # a marker the joint pose shows from behind (through the glass) cannot be right
+                T_cw = T_camera_ref @ T_ref_world
+                behind = [d for d in used if not faces_camera(T_cw @ self._T_world_marker[d.key])]
+                if not behind or len(behind) == len(used):
+                    break
+                for d in behind:
+                    used.remove(d)
+                    rec.rejected.append(_rej(d, "seen from behind (its front faces away from the camera)"))
+                continue
             d = used.pop(worst)
-            rec.rejected.append({"id": int(d.marker.id), "dictionary": d.marker.dictionary,
-                                 "reason": f"reprojection error {errs[worst]:.2f} px in the joint pose"})
-        # a marker the final pose shows from behind (through the glass) cannot be right
-        T_cw = T_camera_ref @ T_ref_world
-        behind = [d for d in used if not faces_camera(T_cw @ self._T_world_marker[d.key])]
-        if behind and len(behind) < len(used):
-            for d in behind:
-                used.remove(d)
-                rec.rejected.append({"id": int(d.marker.id), "dictionary": d.marker.dictionary,
-                                     "reason": "seen from behind (its front faces away from the camera)"})
-            obj = np.vstack([_obj_in(T_ref_world, self._T_world_marker[d.key], d.marker.size) for d in used])
-            img = np.vstack([d.ideal for d in used])
-            T_camera_ref = refine_joint(T_camera_ref, obj, img, K)
+            rec.rejected.append(_rej(d, f"reprojection error {errs[worst]:.2f} px in the joint pose"))
+        if len(used) == 1:
+            d = used[0]
+            sols = self._single(d, K, prior)
+            if prior is None and len(inl) == 1:
+                # a lone marker: both IPPE solutions, polished; refuse a fix they leave open
+                why1 = self._ambiguous(d, sols)
+                if why1:
+                    rec.rejected.append(_rej(d, why1))
+                    rec.reason = f"marker {d.marker.id}: {why1}"
+                    return rec
+                T_world_ref, T_camera_ref = self._T_world_marker[d.key], sols[0][0]
+            else:  # what the other (now rejected) markers or the prior chose, polished
+                obj = _obj_in(T_ref_world, self._T_world_marker[d.key], d.marker.size)
+                T_camera_ref = refine_joint(T_camera_ref, obj, d.ideal, K)
         return self._finish(rec, T_world_ref, T_camera_ref, used, cam)
+
+
+def _rej(d: _Det, reason: str) -> dict[str, Any]:
+    return {"id": int(d.marker.id), "dictionary": d.marker.dictionary, "reason": reason}
+
+
+def _same_pose(A: np.ndarray, B: np.ndarray, rot_deg: float = 0.2, pos_m: float = 1e-4) -> bool:
+    c = (np.trace(A[:3, :3].T @ B[:3, :3]) - 1) / 2
+    ang = math.degrees(math.acos(max(-1.0, min(1.0, c))))
+    return ang < rot_deg and float(np.linalg.norm(A[:3, 3] - B[:3, 3])) < pos_m
 
 
 def _obj_in(T_ref_world: np.ndarray, T_world_marker: np.ndarray, size: float) -> np.ndarray:

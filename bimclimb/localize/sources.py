@@ -206,4 +206,4 @@ def _r(v) -> float:
 
 def _reason_kind(reason: str) -> str:
     """Group reasons without their numbers ("reprojection error 3.1 px > 2 px" -> "reprojection error")."""
-    return re.split(r"\s[\d(]", reason, maxsplit=1)[0].strip()
+    return re.split(r":|\s[\d(]", reason, maxsplit=1)[0].strip()
