@@ -33,7 +33,7 @@ test: $(STAMP) system-deps
 bench: $(STAMP)
 	$(BIN)/python bench/compile.py
 	$(BIN)/python bench/facade.py
-	$(BIN)/python -m pytest -q -m slow
+	$(BIN)/python bench/localize.py
 
 ## regenerate the sample models and their ground truth
 samples: $(STAMP)

@@ -461,4 +461,72 @@ def look_at(eye, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
     return T
 
 
-__all__ = ["RenderOptions", "render_view", "read_poses", "look_at", "marker_bits", "motion_kernel"]
+def marker_frame(origin, normal, right) -> np.ndarray:
+    """``T_world_marker`` of a marker centred at ``origin`` whose front faces ``normal`` and
+    whose image's right is (the part of) ``right`` (orthogonal to ``normal``)."""
+    z = np.asarray(normal, dtype=np.float64)
+    z = z / np.linalg.norm(z)
+    x = np.asarray(right, dtype=np.float64)
+    x = x - (x @ z) * z
+    x = x / np.linalg.norm(x)
+    T = np.eye(4)
+    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, np.cross(z, x), z, np.asarray(origin, dtype=np.float64)
+    return T
+
+
+def synthetic_map(markers: list[dict[str, Any]], panel: float = 0.6) -> ClimbingMap:
+    """A small map for tests and benchmarks: each marker (``{"id", "T_world_marker"}``, and
+    optionally ``"dictionary"`` (DICT_4X4_50), ``"size"`` (0.04 m)) on its own square glass
+    panel of side ``panel`` (a wall whose normal is the marker's z)."""
+    from .climbmap import Marker, Source, Wall
+
+    walls, out = [], []
+    for i, spec in enumerate(markers):
+        T = np.asarray(spec["T_world_marker"], dtype=np.float64)
+        size = float(spec.get("size", 0.04))
+        x, y, z, o = T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3]
+        h = size / 2
+        corners = [o - h * x + h * y, o + h * x + h * y, o + h * x - h * y, o - h * x - h * y]
+        a = panel / 2
+        poly = [o - a * x - a * y, o + a * x - a * y, o + a * x + a * y, o - a * x + a * y]  # ccw about z
+        walls.append(Wall(id=i, guid=f"panel-{i}", ifc_class="IfcPlate", polygon=[p.tolist() for p in poly],
+                          normal=z.tolist(), area=panel * panel, thickness=0.01, side="marker",
+                          marker_ids=[int(spec["id"])]))
+        out.append(Marker(id=int(spec["id"]), dictionary=spec.get("dictionary", "DICT_4X4_50"), size=size,
+                          wall_id=i, guid=f"marker-{i}", ifc_class="IfcBuildingElementProxy",
+                          corners=[c.tolist() for c in corners], T_world_marker=T.tolist(), fit_residual=0.0))
+    src = Source(file="synthetic", sha256="0" * 64, schema="IFC4", length_unit_scale=1.0)
+    return ClimbingMap(source=src, walls=walls, markers=out, frames=[])
+
+
+def view_from(T_world_marker, distance: float, off_axis_deg: float = 0.0, azimuth_deg: float = 0.0,
+              roll_deg: float = 0.0, aim_px=(0.0, 0.0), camera: Camera | None = None) -> np.ndarray:
+    """``T_world_camera`` of a camera ``distance`` from a marker's centre, ``off_axis_deg`` off
+    its normal (towards ``azimuth_deg`` in the marker's plane, 0 = its +x), rolled about the
+    optical axis by ``roll_deg`` and turned so that the marker's centre appears ``aim_px``
+    (dx, dy) from the image centre (needs ``camera``)."""
+    T_wm = np.asarray(T_world_marker, dtype=np.float64)
+    n, xm, ym, c = T_wm[:3, 2], T_wm[:3, 0], T_wm[:3, 1], T_wm[:3, 3]
+    th, az = math.radians(off_axis_deg), math.radians(azimuth_deg)
+    direction = math.cos(th) * n + math.sin(th) * (math.cos(az) * xm + math.sin(az) * ym)
+    T = look_at(c + distance * direction, c, up=ym)
+    r = math.radians(roll_deg)
+    Rz = np.array([[math.cos(r), -math.sin(r), 0], [math.sin(r), math.cos(r), 0], [0, 0, 1]])
+    R = T[:3, :3] @ Rz
+    if camera is not None and (aim_px[0] or aim_px[1]):
+        # rotate the camera so the marker's ray lands at the aimed pixel (exactly, pinhole)
+        ray = np.array([aim_px[0] / camera.K[0, 0], aim_px[1] / camera.K[1, 1], 1.0])
+        ray /= np.linalg.norm(ray)
+        axis = np.cross(ray, [0.0, 0.0, 1.0])
+        s_, c_ = np.linalg.norm(axis), ray[2]
+        if s_ > 1e-12:
+            k = axis / s_
+            Kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+            Rot = np.eye(3) + s_ * Kx + (1 - c_) * Kx @ Kx   # turns the ray onto +z
+            R = R @ Rot
+    T[:3, :3] = R
+    return T
+
+
+__all__ = ["RenderOptions", "render_view", "read_poses", "look_at", "marker_bits", "motion_kernel",
+           "marker_frame", "synthetic_map", "view_from"]

@@ -207,6 +207,32 @@ class Localizer:
             if len(dicts) > 1:
                 self._fallback.setDictionaries(dicts)
         self._cameras: dict[tuple[int, int], Camera] = {(camera.width, camera.height): camera}
+        # markers whose pattern, seen from behind (mirrored), reads as a marker of the map:
+        # a detection of such an id may be that marker's back through the glass
+        self._mirror_suspect = self._mirror_suspects(dicts)
+
+    def _mirror_suspects(self, dicts) -> set[tuple[str, int]]:
+        import cv2
+
+        out: set[tuple[str, int]] = set()
+        det = cv2.aruco.ArucoDetector(dicts[0], cv2.aruco.DetectorParameters())
+        if len(dicts) > 1:
+            det.setDictionaries(dicts)
+        canvas = np.full((100, 100), 255, np.uint8)
+        for (dname, mid) in self._markers:
+            d = dicts[self._dict_names.index(dname)]
+            img = cv2.aruco.generateImageMarker(d, mid, 60)
+            canvas[20:80, 20:80] = img[:, ::-1]
+            if len(dicts) > 1:
+                _, ids, _, di = det.detectMarkersMultiDict(canvas)
+            else:
+                _, ids, _ = det.detectMarkers(canvas)
+                di = [0] * (0 if ids is None else len(ids))
+            for i, k in zip(np.ravel(ids) if ids is not None else [], np.ravel(di)):
+                key = (self._dict_names[int(k)], int(i))
+                if key in self._markers:
+                    out.add(key)
+        return out
 
     # ------------------------------------------------------------------------------------------
     def camera_for(self, width: int, height: int, name: str = "image") -> Camera:
@@ -341,9 +367,11 @@ class Localizer:
         rec.markers = []
         for i, d in enumerate(used):
             e = rms(proj[4 * i:4 * i + 4], d.ideal)
-            rec.markers.append({"id": int(d.marker.id), "dictionary": d.marker.dictionary,
-                                "reprojection_error_px": round(e, 6), "side_px": round(d.side_px, 2),
-                                "refined": d.refined})
+            entry = {"id": int(d.marker.id), "dictionary": d.marker.dictionary,
+                     "reprojection_error_px": round(e, 6), "side_px": round(d.side_px, 2), "refined": d.refined}
+            if len(used) == 1 and d.key in self._mirror_suspect:
+                entry["mirror_ambiguous"] = True  # could be a marker's back seen through the glass
+            rec.markers.append(entry)
         try:
             rec.covariance, rec.sigma_px = covariance_end(T_camera_ref, obj, img, K, T_world_ref, self.T_camera_end)
         except Exception:  # a degenerate Jacobian is no reason to lose the fix
@@ -437,8 +465,10 @@ class Localizer:
                     score += ej
                 else:
                     why[j] = f"inconsistent with the other markers ({ej:.1f} px off)"
-            # more markers first; a lone marker: the larger one in the image; then the better fit
-            key = (len(inl), dets[i].side_px if len(inl) == 1 else 0.0, -score)
+            # more markers first; then not from a marker whose id also reads from some marker's
+            # back (mirrored, through the glass); a lone marker: the larger in the image; then the fit
+            key = (len(inl), dets[i].key not in self._mirror_suspect, dets[i].side_px if len(inl) == 1 else 0.0,
+                   -score)
             if best is None or key > best[0]:
                 best = (key, i, T_wc, inl, why)
         _, i_ref, T_wc, inl, why = best
