@@ -79,6 +79,7 @@ class Camera:
             raise ValueError(f"{dist.size} distortion coefficients (OpenCV takes 4, 5, 8, 12 or 14)")
         object.__setattr__(self, "K", K)
         object.__setattr__(self, "dist", dist)
+        object.__setattr__(self, "_distorted", bool(dist.size) and bool(np.any(dist != 0)))
         object.__setattr__(self, "width", int(self.width))
         object.__setattr__(self, "height", int(self.height))
 
@@ -90,7 +91,7 @@ class Camera:
 
     @property
     def has_distortion(self) -> bool:
-        return bool(self.dist.size) and bool(np.any(self.dist != 0))
+        return self._distorted
 
     @property
     def fx(self) -> float:

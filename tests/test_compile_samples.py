@@ -171,3 +171,51 @@ def test_units_do_not_change_the_map():
     cb = sorted((mk.dictionary, mk.id, np.round(mk.corners, 8).tolist()) for mk in b.markers)
     assert [c[:2] for c in ca] == [c[:2] for c in cb]
     assert np.abs(np.array([c[2] for c in ca]) - np.array([c[2] for c in cb])).max() < 1e-8
+
+
+def test_moving_the_site_moves_the_map(tmp_path):
+    """A rigid move of the whole model (its IfcSite placement) moves every wall, marker and
+    cylinder by the same transform, and changes nothing else."""
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+
+    from bimclimb.kernels.se3 import apply
+
+    base = compiled("facade_ifc4_m.ifc", True).map
+
+    @settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+    @given(st.floats(-180, 180), st.floats(-50, 50), st.floats(-50, 50), st.floats(-5, 5))
+    def check(yaw, dx, dy, dz):
+        f = ifcopenshell.open(str(SAMPLES / "facade_ifc4_m.ifc"))
+        site = f.by_type("IfcSite")[0]
+        rel = site.ObjectPlacement.RelativePlacement
+        a = np.radians(yaw)
+        M = np.eye(4)
+        M[:3, :3] = Rotation.from_euler("z", a).as_matrix()
+        M[:3, 3] = [dx, dy, dz]
+        # compose the move in front of the site's own placement
+        import ifcopenshell.util.placement as upl
+
+        S = M @ upl.get_axis2placement(rel)
+        rel.Location = f.createIfcCartesianPoint([float(x) for x in S[:3, 3]])
+        rel.Axis = f.createIfcDirection([float(x) for x in S[:3, 2]])
+        rel.RefDirection = f.createIfcDirection([float(x) for x in S[:3, 0]])
+        path = tmp_path / "moved.ifc"
+        f.write(str(path))
+        moved = compile_model(path).map
+        walls = {(w.guid, w.part): w for w in moved.walls}
+        for w in base.walls:
+            got = walls[(w.guid, w.part)]
+            assert same_cycle(np.array(got.polygon), apply(M, np.array(w.polygon)), 1e-8)
+            assert np.abs(np.array(got.normal) - M[:3, :3] @ w.normal).max() < 1e-9
+            assert got.side == w.side
+        markers = {mk.guid: mk for mk in moved.markers}
+        for mk in base.markers:
+            assert np.abs(np.array(markers[mk.guid].T_world_marker) - M @ np.array(mk.T_world_marker)).max() < 1e-8
+        frames = {x.guid: x for x in moved.frames}
+        for x in base.frames:
+            ends = np.array(sorted(apply(M, np.array([x.p0, x.p1])).tolist()))
+            got = np.array(sorted([frames[x.guid].p0, frames[x.guid].p1]))
+            assert np.abs(ends - got).max() < 1e-8 and abs(frames[x.guid].radius - x.radius) < 1e-9
+
+    check()

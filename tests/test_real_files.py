@@ -145,3 +145,30 @@ def test_map_conversion_is_recorded_not_applied(real_dir):
 
 def test_every_real_file_is_covered(real_dir):
     assert {p.name for p in real_dir.glob('*.ifc')} == set(CASES)
+
+
+@pytest.mark.parametrize("name", ["revit2021_tested_sample_project.ifc", "revit2015_SampleHouse4_ifc4.ifc"])
+def test_exterior_faces_face_away_from_the_building(real_dir, name):
+    """Without markers, the climbable face is the exterior one: it faces away from the
+    building's slabs, walls and spaces (meshed here independently of the compiler)."""
+    import ifcopenshell.geom
+
+    path = real_dir / name
+    m = compile_model(path).map
+    f = ifcopenshell.open(str(path))
+    s = ifcopenshell.geom.settings()
+    s.set("use-world-coords", True)
+    els = f.by_type("IfcSlab") + f.by_type("IfcWall") + f.by_type("IfcSpace")
+    it = ifcopenshell.geom.iterator(s, f, 1, include=els, geometry_library="hybrid-cgal-simple-opencascade")
+    verts = []
+    assert it.initialize()
+    while True:
+        verts.append(np.array(it.get().geometry.verts).reshape(-1, 3))
+        if not it.next():
+            break
+    v = np.vstack(verts)
+    centre = 0.5 * (v.min(axis=0) + v.max(axis=0))
+    assert m.walls
+    for w in m.walls:
+        assert w.side == "exterior"
+        assert np.array(w.normal) @ (np.array(w.polygon).mean(axis=0) - centre) > 0.5, w.guid

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 
 import ifcopenshell
+import ifcopenshell.util.element
 import ifcopenshell.util.selector as sel
 from click.testing import CliRunner
 
@@ -91,3 +92,34 @@ def test_load_rules_precedence(tmp_path):
     r = load_rules(p, extra=[Rule(select="IfcSlab", role="ignore")])
     assert r.default_dictionary == "DICT_5X5_100"
     assert [x.select for x in r.rule] == ["IfcWall", "IfcSlab"]
+
+
+def test_nested_curtain_walls_and_plates_under_assemblies(tmp_path):
+    """A curtain wall inside a curtain wall keeps its own parts; plates reached only
+    through an intermediate aggregate (an IfcElementAssembly) are panels too."""
+    import ifcopenshell.api
+
+    f = ifcopenshell.open(str(FACADE))
+    inner = sorted(f.by_type("IfcCurtainWall"), key=lambda e: e.GlobalId)[0]
+    outer = ifcopenshell.api.root.create_entity(f, ifc_class="IfcCurtainWall", name="outer")
+    ifcopenshell.api.aggregate.assign_object(f, products=[inner], relating_object=outer)
+    # move two plates of another curtain wall under an assembly inside it
+    other = sorted(f.by_type("IfcCurtainWall"), key=lambda e: e.GlobalId)[1]
+    plates = [p for p in ifcopenshell.util.element.get_decomposition(other) if p.is_a("IfcPlate")][:2]
+    assembly = ifcopenshell.api.root.create_entity(f, ifc_class="IfcElementAssembly")
+    ifcopenshell.api.aggregate.assign_object(f, products=plates, relating_object=assembly)
+    ifcopenshell.api.aggregate.assign_object(f, products=[assembly], relating_object=other)
+    path = tmp_path / "nested.ifc"
+    f.write(str(path))
+    before = compile_model(FACADE).map
+    after = compile_model(path).map
+    assert {w.guid for w in after.walls} == {w.guid for w in before.walls}
+    by_guid = {w.guid: w for w in after.walls}
+    inner_parts = {w.guid for w in before.walls if w.curtain_wall == inner.GlobalId}
+    assert inner_parts and all(by_guid[g].curtain_wall == inner.GlobalId for g in inner_parts)
+    assert {p.GlobalId for p in plates} <= set(by_guid)
+    frames = {x.guid for x in after.frames}
+    assert inner.GlobalId not in frames and outer.GlobalId not in frames
+    assert assembly.GlobalId not in frames  # a grouping aggregate without a body is no frame
+    report = compile_model(path).report
+    assert not [w for w in report.warnings if w.guid in (assembly.GlobalId, outer.GlobalId, inner.GlobalId)]

@@ -107,14 +107,17 @@ def classify(model: LoadedModel, rules: Rules) -> Classification:
         ptype = uel.get_predefined_type(el)
         if ptype and ptype in rules.panel_predefined_types:
             assign(el, "wall", container_guid(el))
+    stop = tuple(rules.panel_containers)
     for cls in rules.panel_containers:
         for host in _by_type(f, cls):
-            parts = [p for p in storeys.parts(host) if p.is_a("IfcElement")]
+            parts = [p for p in storeys.parts(host, stop) if p.is_a("IfcElement")]
             if not parts:
                 if rules.body_walls and host.Representation is not None and _has_body(host):
                     assign(host, "body_wall")
                 continue
             for part in parts:
+                if part.id() in storeys.children and part[_REPRESENTATION] is None:
+                    continue  # a grouping aggregate (e.g. IfcElementAssembly): its parts count
                 if part.is_a("IfcPlate"):
                     assign(part, "wall", host.GlobalId)
                 elif part.id() not in role or role[part.id()] == "envelope":
@@ -219,12 +222,16 @@ class _StoreyLookup:
                 self.children.setdefault(whole.id(), []).append(el)
         self.cache: dict[int, str | None] = {}
 
-    def parts(self, whole) -> list:
-        """Every part aggregated by ``whole``, at any depth (depth first, by step id)."""
+    def parts(self, whole, stop: tuple[str, ...] = ()) -> list:
+        """Every part aggregated by ``whole``, at any depth (depth first, by step id),
+        without entering parts that are themselves of a ``stop`` class (a curtain wall
+        nested in a curtain wall owns its own parts)."""
         out = []
         stack = sorted(self.children.get(whole.id(), ()), key=lambda e: -e.id())
         while stack:
             el = stack.pop()
+            if any(el.is_a(c) for c in stop):
+                continue
             out.append(el)
             stack.extend(sorted(self.children.get(el.id(), ()), key=lambda e: -e.id()))
         return out

@@ -89,8 +89,9 @@ def _pass(roi: _Roi, camera: Camera | None, ideal: np.ndarray, orient: float, r:
     s = unit[None, None, :] * r[:, None, None] + dither[None, :, None]            # (4, n, n_s)
     if camera is not None and camera.has_distortion:
         flat = np.column_stack([bx.ravel(), by.ravel()])
-        b_img = camera.distort_ideal(flat)
-        v = camera.distort_ideal(flat + np.repeat(nrm, n_prof, axis=0)) - b_img   # image step of 1 ideal px
+        both = camera.distort_ideal(np.vstack([flat, flat + np.repeat(nrm, n_prof, axis=0)]))
+        b_img = both[: len(flat)]
+        v = both[len(flat):] - b_img                                              # image step of 1 ideal px
         s2 = s.reshape(4 * n_prof, n_s)
         mx = b_img[:, 0:1] + s2 * v[:, 0:1]
         my = b_img[:, 1:2] + s2 * v[:, 1:2]
@@ -184,7 +185,8 @@ def _intersect(cx, cy, dx, dy):
 
 
 def refine_edges(gray: np.ndarray, corners: np.ndarray, camera: Camera | None, n_modules: int,
-                 max_profiles: int = 64, max_samples: int = 25, max_shift: float | None = None) -> EdgeFit:
+                 max_profiles: int = 64, max_samples: int = 25, max_shift: float | None = None,
+                 passes: int = 2) -> EdgeFit:
     """Refine the four corners (TL, TR, BR, BL; observed pixels) of a marker whose black square
     is ``n_modules`` modules wide (its bits + 2 border modules).  ``gray`` is uint8 (H, W).
 
@@ -210,12 +212,26 @@ def refine_edges(gray: np.ndarray, corners: np.ndarray, camera: Camera | None, n
     roi = _Roi(gray, corners, float(r1.max()) + 8.0)
 
     # pass 1: profiles half a module long, on the detector's corners
-    n1 = int(np.clip((side - 2 * (r1 + 1)).min() / 3.0, 6, 32))
-    p1 = _pass(roi, camera, ideal0, orient, r1, n1, 21, True)
+    if passes == 1:
+        n1 = int(np.clip((side - 2 * (r1 + 1)).min(), 6, max_profiles))
+        n_s1 = int(np.clip(np.ceil(2 * r1.max() / 0.6) + 1, 9, max_samples))
+    else:
+        n1 = int(np.clip((side - 2 * (r1 + 1)).min() / 3.0, 6, 32))
+        n_s1 = 21
+    p1 = _pass(roi, camera, ideal0, orient, r1, n1, n_s1, passes > 1)
     if p1 is None:
         return EdgeFit(ideal0, corners, False, nan, 0.0, nan, nan)
     ideal1, _, _, good1, _, width = p1
-    blur = np.array([np.median(width[i][good1[i]]) if good1[i].any() else 3.0 for i in range(4)])
+    if passes == 1:
+        ideal, rms, keep, good, delta, _ = p1
+        if np.max(np.linalg.norm(ideal - ideal0, axis=1)) > max_shift:
+            return EdgeFit(ideal0, corners, False, nan, 0.0, nan, nan)
+        pixels = camera.distort_ideal(ideal) if distorted else ideal.copy()
+        return EdgeFit(ideal, pixels, True, float(np.sqrt(np.mean(rms * rms))), float(keep.mean()),
+                       float(np.median(delta[good])), nan)
+    cnt = good1.sum(axis=1)
+    srt = np.sort(np.where(good1, width, np.inf), axis=1)
+    blur = np.where(cnt > 0, srt[np.arange(4), np.maximum(cnt - 1, 0) // 2], 3.0)
 
     # pass 2: profiles as long as the edges' blur needs, on the first pass's lines
     r2 = np.minimum(np.clip(3.5 * blur + 1.0, 2.5, 14.0), np.clip(0.42 * mod, 1.5, 14.0))

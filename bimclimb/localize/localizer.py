@@ -149,8 +149,8 @@ class Localizer:
     def __init__(self, climbing_map: ClimbingMap, camera: Camera, T_camera_end: np.ndarray | None = None,
                  method: str = "fused", refine: str = "edges", rescale: bool = False,
                  max_reprojection_px: float = 2.0, consistency_px: float = 6.0,
-                 detector_parameters=None, prefilter: bool | None = None, fallback: bool = True,
-                 polish: bool = True, min_side_px: float = 20.0, ambiguity_tolerance_m: float = 0.005):
+                 detector_parameters=None, detect_scale: str | float = "auto", polish: bool = True,
+                 min_side_px: float = 20.0, ambiguity_tolerance_m: float = 0.005):
         import cv2
 
         if method not in METHODS:
@@ -193,19 +193,30 @@ class Localizer:
                 raise InputError(f"the map's dictionary {name!r} is not an OpenCV predefined dictionary")
             dicts.append(cv2.aruco.getPredefinedDictionary(code))
         self._n_modules = [d.markerSize + 2 for d in dicts]
+        # detection.  refine="edges" (the default): a fast first look at half resolution (a
+        # 2x Gaussian pyramid step, which also smooths noise) for images of 600 px and more;
+        # markers it finds small are looked at again at full resolution in their own region;
+        # when it finds nothing of the map: full resolution (3x3 Gaussian, windows 13 and 23),
+        # then OpenCV's defaults on the raw image.  Other refinements: OpenCV as it comes.
+        self.fast = refine == "edges" and detector_parameters is None
+        if detect_scale not in ("auto", 1, 1.0, 0.5):
+            raise ValueError(f"detect_scale must be 'auto', 1 or 0.5, not {detect_scale!r}")
+        self.detect_scale = detect_scale if self.fast else 1.0
         params = detector_parameters or default_detector_parameters(refine)
-        self.prefilter = prefilter if prefilter is not None else (refine == "edges" and detector_parameters is None)
-        self._detector = cv2.aruco.ArucoDetector(dicts[0], params)
-        if len(dicts) > 1:
-            self._detector.setDictionaries(dicts)
-        # second chance when nothing the map knows was found: OpenCV's defaults on the raw image
-        self._fallback = None
-        if fallback and (self.prefilter or detector_parameters is None and refine == "edges"):
-            fp = cv2.aruco.DetectorParameters()
-            fp.cornerRefinementMethod = params.cornerRefinementMethod
-            self._fallback = cv2.aruco.ArucoDetector(dicts[0], fp)
+
+        def make(p):
+            det = cv2.aruco.ArucoDetector(dicts[0], p)
             if len(dicts) > 1:
-                self._fallback.setDictionaries(dicts)
+                det.setDictionaries(dicts)
+            return det
+
+        self._detector = make(params)
+        self._half = self._fallback = None
+        if self.fast:
+            plain = cv2.aruco.DetectorParameters()
+            plain.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_NONE
+            self._half = make(plain)
+            self._fallback = make(plain)
         self._cameras: dict[tuple[int, int], Camera] = {(camera.width, camera.height): camera}
         # markers whose pattern, seen from behind (mirrored), reads as a marker of the map:
         # a detection of such an id may be that marker's back through the glass
@@ -250,13 +261,7 @@ class Localizer:
         self._cameras[(width, height)] = cam
         return cam
 
-    def detect(self, gray: np.ndarray, detector=None, prefilter: bool | None = None):
-        """Raw detections: list of (dictionary name, id, corners (4, 2) observed pixels)."""
-        import cv2
-
-        det = detector or self._detector
-        prefilter = self.prefilter if prefilter is None else prefilter
-        img = cv2.GaussianBlur(gray, (3, 3), 0) if prefilter else gray
+    def _run(self, det, img: np.ndarray, scale: float = 1.0, offset=(0.0, 0.0)):
         if len(self._dict_names) > 1:
             corners, ids, _, dict_idx = det.detectMarkersMultiDict(img)
         else:
@@ -265,9 +270,50 @@ class Localizer:
         out = []
         if ids is None:
             return out
+        shift = 0.5 * (scale - 1.0)  # pixel centres: full = scale * half + (scale - 1) / 2
         for c, i, d in zip(corners, np.asarray(ids).ravel(), np.asarray(dict_idx).ravel()):
-            out.append((self._dict_names[int(d)], int(i), np.asarray(c, dtype=np.float64).reshape(4, 2)))
+            pts = np.asarray(c, dtype=np.float64).reshape(4, 2) * scale + shift + np.asarray(offset)
+            out.append((self._dict_names[int(d)], int(i), pts))
         return out
+
+    def detect(self, gray: np.ndarray):
+        """Detections: list of (dictionary name, id, corners (4, 2) observed full-resolution pixels)."""
+        import cv2
+
+        if not self.fast:
+            return self._run(self._detector, gray)
+        h, w = gray.shape
+        half = self.detect_scale == 0.5 or (self.detect_scale == "auto" and min(h, w) >= 600)
+        found = []
+        if half:
+            found = self._run(self._half, cv2.pyrDown(gray), scale=2.0)
+            found = [self._closer_look(gray, f) for f in found]
+        if not any(f[:2] in self._markers for f in found):
+            found = self._run(self._detector, cv2.GaussianBlur(gray, (3, 3), 0))
+        if not any(f[:2] in self._markers for f in found):
+            found = self._run(self._fallback, gray)
+        return found
+
+    def _closer_look(self, gray: np.ndarray, f):
+        """A marker found small at half resolution, detected again at full resolution in its own
+        region (its corners from half resolution are too coarse for the edge fit)."""
+        import cv2
+
+        dname, mid, pts = f
+        side = float(np.mean(np.linalg.norm(np.roll(pts, -1, axis=0) - pts, axis=1)))
+        if side >= 80.0 or (dname, mid) not in self._markers:
+            return f
+        h, w = gray.shape
+        m = max(12.0, 0.6 * side)
+        x0, y0 = int(max(0, pts[:, 0].min() - m)), int(max(0, pts[:, 1].min() - m))
+        x1, y1 = int(min(w, pts[:, 0].max() + m + 1)), int(min(h, pts[:, 1].max() + m + 1))
+        roi = np.ascontiguousarray(gray[y0:y1, x0:x1])
+        again = self._run(self._fallback, roi, offset=(x0, y0))
+        centre = pts.mean(axis=0)
+        for g in again:
+            if g[:2] == (dname, mid) and np.linalg.norm(g[2].mean(axis=0) - centre) < 0.25 * side:
+                return g
+        return f
 
     def locate(self, image: np.ndarray, name: str = "image", prior_T_world_camera: np.ndarray | None = None) -> PoseRecord:
         """Localise from one image (grey, BGR or BGRA; 8 or 16 bit).  ``prior_T_world_camera``
@@ -286,10 +332,7 @@ class Localizer:
         K = cam.K
         rec = PoseRecord(image=name, ok=False, method=self.method)
         dets: list[_Det] = []
-        found = self.detect(gray)
-        if self._fallback is not None and not any(k[:2] in self._markers for k in found):
-            found = self.detect(gray, self._fallback, prefilter=False)
-        for dname, mid, raw in found:
+        for dname, mid, raw in self.detect(gray):
             mk = self._markers.get((dname, mid))
             if mk is None:
                 rec.rejected.append({"id": mid, "dictionary": dname, "reason": "not in map"})

@@ -115,20 +115,22 @@ def covariance_end(T_camera_ref: np.ndarray, obj_ref: np.ndarray, ideal: np.ndar
     v = fy * Y / Z + K[1, 2]
     res = np.column_stack([u, v]) - ideal
     n = len(pc)
-    # d(u, v)/d(pc): [[fx/Z, 0, -fx X/Z^2], [0, fy/Z, -fy Y/Z^2]]; d(pc)/d(w, v) = [-[pc]x | I]
-    J = np.zeros((2 * n, 6))
+    # image Jacobian of a camera-frame perturbation p_c -> p_c + w x p_c + v (pinhole, ideal px)
     iz = 1.0 / Z
-    du = np.column_stack([fx * iz, np.zeros(n), -fx * X * iz * iz])
-    dv = np.column_stack([np.zeros(n), fy * iz, -fy * Y * iz * iz])
-    # a x pc for the rotation columns: d(pc)/dw_k = e_k x pc
-    for k in range(3):
-        e = np.zeros(3)
-        e[k] = 1.0
-        dp = np.cross(e, pc)
-        J[0::2, k] = (du * dp).sum(axis=1)
-        J[1::2, k] = (dv * dp).sum(axis=1)
-    J[0::2, 3:] = du
-    J[1::2, 3:] = dv
+    x, y = X * iz, Y * iz
+    J = np.empty((2 * n, 6))
+    J[0::2, 0] = -fx * x * y
+    J[0::2, 1] = fx * (1.0 + x * x)
+    J[0::2, 2] = -fx * y
+    J[0::2, 3] = fx * iz
+    J[0::2, 4] = 0.0
+    J[0::2, 5] = -fx * x * iz
+    J[1::2, 0] = -fy * (1.0 + y * y)
+    J[1::2, 1] = fy * x * y
+    J[1::2, 2] = fy * x
+    J[1::2, 3] = 0.0
+    J[1::2, 4] = fy * iz
+    J[1::2, 5] = -fy * y * iz
     dof = max(2 * n - 6, 1)
     s2 = max(float(np.sum(res * res)) / dof, sigma_floor_px**2)
     JtJ = J.T @ J
