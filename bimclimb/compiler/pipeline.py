@@ -3,6 +3,8 @@ writes (see :mod:`bimclimb.io` for those)."""
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -54,7 +56,25 @@ def compile_model(
     geometry fails are skipped and listed in ``report.warnings``.  ``fast_path=False``
     meshes every element with the geometry kernel (slower; the same map).
     """
-    rules = rules or Rules()
+    with _gc_paused():
+        return _compile(path, rules or Rules(), allow_empty, progress, start_time, fast_path)
+
+
+@contextlib.contextmanager
+def _gc_paused():
+    """Pause Python's cyclic garbage collector while compiling: the stages allocate
+    hundreds of thousands of small acyclic objects, and the collector's repeated scans of
+    them grow faster than the model (time per element would not stay flat)."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
+
+
+def _compile(path, rules: Rules, allow_empty: bool, progress, start_time, fast_path: bool) -> CompileResult:
     t0 = start_time if start_time is not None else time.perf_counter()
     clock = _Clock(last=t0)
     model = load_model(path)

@@ -61,10 +61,10 @@ class _Roi:
         self.img = gray[y0:y1, x0:x1].astype(np.float32)
 
     def sample(self, mx: np.ndarray, my: np.ndarray) -> np.ndarray:
+        """Bilinear samples at ROI coordinates (float32 maps)."""
         import cv2
 
-        return cv2.remap(self.img, (mx - self.x0).astype(np.float32), (my - self.y0).astype(np.float32),
-                         cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        return cv2.remap(self.img, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
 
 
 def _pass(roi: _Roi, camera: Camera | None, ideal: np.ndarray, orient: float, r: np.ndarray, n_prof: int,
@@ -86,46 +86,58 @@ def _pass(roi: _Roi, camera: Camera | None, ideal: np.ndarray, orient: float, r:
     by = P[:, 1:2] + ts * e[:, 1:2]                                               # (4, n)
     unit = np.linspace(-1.0, 1.0, n_s)
     dither = ((j * 11) % 16) * (1.0 / 512.0)                                      # < 1/32 px
-    s = unit[None, None, :] * r[:, None, None] + dither[None, :, None]            # (4, n, n_s)
+    # sample k of profile (e, j): base + (unit_k r_e + dither_j) * normal (ideal px), through the lens
+    r_rep = np.repeat(r, n_prof)                                                  # (4n,)
+    d_rep = np.tile(dither, 4)
     if camera is not None and camera.has_distortion:
         flat = np.column_stack([bx.ravel(), by.ravel()])
         both = camera.distort_ideal(np.vstack([flat, flat + np.repeat(nrm, n_prof, axis=0)]))
         b_img = both[: len(flat)]
         v = both[len(flat):] - b_img                                              # image step of 1 ideal px
-        s2 = s.reshape(4 * n_prof, n_s)
-        mx = b_img[:, 0:1] + s2 * v[:, 0:1]
-        my = b_img[:, 1:2] + s2 * v[:, 1:2]
+        vx, vy = v[:, 0], v[:, 1]
+        ox, oy = b_img[:, 0], b_img[:, 1]
     else:
-        mx = (bx[:, :, None] + s * nrm[:, None, None, 0]).reshape(4 * n_prof, n_s)
-        my = (by[:, :, None] + s * nrm[:, None, None, 1]).reshape(4 * n_prof, n_s)
-    prof = roi.sample(mx, my).reshape(4, n_prof, n_s)
+        vx, vy = np.repeat(nrm[:, 0], n_prof), np.repeat(nrm[:, 1], n_prof)
+        ox, oy = bx.ravel(), by.ravel()
+    ox = (ox + d_rep * vx - roi.x0).astype(np.float32)
+    oy = (oy + d_rep * vy - roi.y0).astype(np.float32)
+    u32 = unit.astype(np.float32)
+    mx = ox[:, None] + (vx * r_rep).astype(np.float32)[:, None] * u32[None, :]
+    my = oy[:, None] + (vy * r_rep).astype(np.float32)[:, None] * u32[None, :]
+    prof = roi.sample(mx, my)                                                     # (4n, n_s) float32
     k = max(1, n_s // 6)
-    lo = prof[:, :, :k].mean(axis=2)
-    hi = prof[:, :, -k:].mean(axis=2)
+    lo = prof[:, :k].mean(axis=1)
+    hi = prof[:, -k:].mean(axis=1)
     delta = hi - lo
     safe = np.where(np.abs(delta) > 1e-6, delta, 1.0)
-    frac = (prof - lo[:, :, None]) / safe[:, :, None]
-    step = (2.0 / (n_s - 1)) * r                                                  # (4,)
-    integral = (frac.sum(axis=2) - 0.5 * (frac[:, :, 0] + frac[:, :, -1])) * step[:, None]
-    s_star = s[:, :, -1] - integral                                               # offset along nrm
-    s_rel = s_star - dither[None, :]
-    med = np.partition(delta, n_prof // 2, axis=1)[:, n_prof // 2]
-    good = (delta > np.maximum(8.0, 0.4 * med)[:, None]) & (np.abs(s_rel) < (r - 0.5)[:, None])
-    good &= (frac.min(axis=2) > -0.35) & (frac.max(axis=2) < 1.35)
+    p0, pn = prof[:, 0], prof[:, -1]
+    # area estimator, trapezoid rule: integral of (p - lo) / (hi - lo) over the profile
+    integral = ((prof.sum(axis=1) - 0.5 * (p0 + pn)) - (n_s - 1) * lo) / safe * ((2.0 / (n_s - 1)) * r_rep)
+    s_rel = r_rep - integral                                  # the crossing, from the current edge
+    fmin = (prof.min(axis=1) - lo) / safe
+    fmax = (prof.max(axis=1) - lo) / safe
     width = None
     if want_width:
-        g = frac[:, :, 1:] - frac[:, :, :-1]
-        mid = 0.5 * (s[:, :, 1:] + s[:, :, :-1]) - s_star[:, :, None]
-        gs = g.sum(axis=2)
-        var = (g * mid * mid).sum(axis=2) / np.where(np.abs(gs) > 1e-6, gs, 1.0)
-        width = np.sqrt(np.clip(var, 0.0, None))
+        g = np.diff(prof, axis=1)
+        um = 0.5 * (unit[1:] + unit[:-1])
+        g0 = pn - p0
+        g1 = g @ um.astype(np.float32)
+        g2 = g @ (um * um).astype(np.float32)
+        var = (r_rep * r_rep * g2 - 2 * r_rep * s_rel * g1 + s_rel * s_rel * g0) / np.where(np.abs(g0) > 1e-6, g0, 1.0)
+        width = np.sqrt(np.clip(var, 0.0, None)).reshape(4, n_prof)
+    delta = delta.reshape(4, n_prof)
+    s_rel = s_rel.reshape(4, n_prof)
+    s_star = s_rel + dither[None, :]
+    med = np.partition(delta, n_prof // 2, axis=1)[:, n_prof // 2]
+    good = (delta > np.maximum(8.0, 0.4 * med)[:, None]) & (np.abs(s_rel) < (r - 0.5)[:, None])
+    good &= ((fmin > -0.35) & (fmax < 1.35)).reshape(4, n_prof)
     ngood = good.sum(axis=1)
     if ngood.min() < max(4, 0.3 * n_prof):
         return None
-    px = bx + s_star * nrm[:, 0:1]
-    py = by + s_star * nrm[:, 1:2]
+    px = bx + s_rel * nrm[:, 0:1]
+    py = by + s_rel * nrm[:, 1:2]
     w = np.where(good, delta, 0.0)
-    fit = _fit_lines(px, py, w)
+    fit = _fit_lines(px, py, w, rounds=3 if not want_width else 2)
     if fit is None:
         return None
     cx, cy, dx, dy, rms, keep = fit
@@ -137,11 +149,11 @@ def _pass(roi: _Roi, camera: Camera | None, ideal: np.ndarray, orient: float, r:
 
 def _fit_lines(px, py, w, rounds: int = 3):
     """Weighted total-least-squares lines through the points (4, n) with weights w (0 =
-    unused), trimming points beyond 3 robust sigmas."""
+    unused); between fits, points beyond 3 robust sigmas of the previous line are dropped."""
     keep = w > 0
     n = w.shape[1]
+    ww = np.where(keep, w, 0.0)
     for it in range(rounds):
-        ww = np.where(keep, w, 0.0)
         wsum = ww.sum(axis=1)
         if wsum.min() <= 0:
             return None
@@ -149,26 +161,26 @@ def _fit_lines(px, py, w, rounds: int = 3):
         cy = (ww * py).sum(axis=1) / wsum
         ux = px - cx[:, None]
         uy = py - cy[:, None]
-        sxx = (ww * ux * ux).sum(axis=1)
+        wux = ww * ux
+        sxx = (wux * ux).sum(axis=1)
+        sxy = (wux * uy).sum(axis=1)
         syy = (ww * uy * uy).sum(axis=1)
-        sxy = (ww * ux * uy).sum(axis=1)
         ang = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)   # direction of the largest spread
         dx, dy = np.cos(ang), np.sin(ang)
         res = uy * dx[:, None] - ux * dy[:, None]      # distance from the line
-        absr = np.abs(res)
         if it == rounds - 1:
             break
+        absr = np.abs(res)
+        # robust scale: the median absolute residual of the points in use (unused ones at +inf)
         cnt = keep.sum(axis=1)
-        srt = np.sort(np.where(keep, absr, np.inf), axis=1)
-        mad = srt[np.arange(4), np.maximum(cnt - 1, 0) // 2] * 1.4826
-        thr = np.maximum(3.0 * mad, 0.08)
-        new_keep = (w > 0) & (absr < thr[:, None])
-        if (new_keep.sum(axis=1) < max(4, 0.25 * n)).any():
-            break
-        if np.array_equal(new_keep, keep):
+        srt = np.partition(np.where(keep, absr, np.inf), n // 2, axis=1)
+        med = np.where(cnt > n // 2, srt[:, n // 2], np.median(np.where(keep, absr, 0.0), axis=1))
+        thr = np.maximum(3.0 * 1.4826 * med, 0.08)
+        new_keep = keep & (absr < thr[:, None])
+        if (new_keep.sum(axis=1) < max(4, 0.25 * n)).any() or np.array_equal(new_keep, keep):
             break
         keep = new_keep
-    ww = np.where(keep, w, 0.0)
+        ww = np.where(keep, w, 0.0)
     rms = np.sqrt((ww * res * res).sum(axis=1) / np.maximum(ww.sum(axis=1), 1e-12))
     return cx, cy, dx, dy, rms, keep
 

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..kernels.se3 import invert, make_transform
 
-_LM_CRITERIA = (3, 30, 1e-12)  # COUNT + EPS
+_LM_CRITERIA = (3, 10, 1e-9)  # COUNT + EPS: converged to ~1e-8 m from IPPE's start
 
 
 def square_points(size: float) -> np.ndarray:
