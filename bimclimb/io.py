@@ -39,17 +39,33 @@ def write_map(path: str | Path, climbing_map: ClimbingMap) -> None:
     write_atomic(path, climbing_map.to_json())
 
 
-def read_map(path: str | Path) -> ClimbingMap:
-    """Read and validate a map file; :class:`MapFormatError` names the file and field."""
+def read_text(path: str | Path) -> str:
+    """A UTF-8 text file's contents; :class:`InputError` naming the file otherwise."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise InputError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise InputError(f"{path}: a folder, not a file") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"{path}: cannot read ({exc})") from None
+
+
+def parse_json(text: str, origin: str):
+    """``json.loads`` with a one-line :class:`MapFormatError` naming ``origin`` and the
+    line and column at fault."""
     try:
-        data = json.loads(text)
+        return json.loads(text)
     except json.JSONDecodeError as exc:
-        raise MapFormatError(f"{path}: not JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
-    return load_map_data(data, str(path))
+        raise MapFormatError(f"{origin}: not JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
+
+
+def read_json(path: str | Path):
+    """A JSON file's data, with one-line errors naming the file."""
+    return parse_json(read_text(path), str(path))
+
+
+def read_map(path: str | Path) -> ClimbingMap:
+    """Read and validate a map file; :class:`MapFormatError` names the file and field."""
+    return load_map_data(read_json(path), str(path))

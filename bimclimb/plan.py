@@ -12,13 +12,12 @@ Footholds are stepped on in list order.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from .errors import InputError, MapFormatError
+from .errors import MapFormatError
 
 PLAN_SCHEMA_VERSION = "1.0.0"
 
@@ -49,17 +48,10 @@ class Plan(BaseModel):
 
 def read_plan(path: str | Path) -> Plan:
     """Read and validate a plan file; errors are one line naming the file and the field."""
+    from .io import read_json
+
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: cannot read ({exc})") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise MapFormatError(f"{path}: not JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
+    data = read_json(path)
     if not isinstance(data, dict):
         raise MapFormatError(f"{path}: not a plan (top level is not an object)")
     version = data.get("schema_version")

@@ -31,9 +31,10 @@ from typing import Any, Callable
 import numpy as np
 
 from .climbmap import ClimbingMap, Frame, Marker, Wall
-from .errors import BimclimbError, InputError, MapFormatError
+from .errors import BimclimbError, MapFormatError
 from .kernels.se3 import quaternion_xyzw
 from .plan import Plan
+from .io import read_text
 
 LAYERS = ("walls", "frames", "envelopes", "markers", "labels", "poses", "plan")
 
@@ -155,12 +156,7 @@ def read_poses(path: str | Path) -> list[Pose]:
     """Read a poses JSONL file (one object a line: ``image``, ``ok``, ``T_world_camera``,
     ``T_world_end``); lines with ``ok`` false and blank lines are skipped."""
     path = Path(path)
-    try:
-        lines = path.read_text(encoding="utf-8").splitlines()
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: cannot read ({exc})") from None
+    lines = read_text(path).splitlines()
     poses = []
     for number, line in enumerate(lines, 1):
         if not line.strip():
