@@ -31,11 +31,11 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import cv2  # noqa: E402
+import cv2
 
-from bimclimb.camera import Camera  # noqa: E402
-from bimclimb.localize import Localizer  # noqa: E402
-from bimclimb.render import RenderOptions, marker_frame, render_view, synthetic_map, view_from  # noqa: E402
+from bimclimb.camera import Camera
+from bimclimb.localize import Localizer
+from bimclimb.render import RenderOptions, marker_frame, render_view, synthetic_map, view_from
 
 SIZE = 0.040
 DISTANCES = (0.120, 0.170, 0.220)
@@ -109,6 +109,7 @@ def main(argv=None) -> None:
         "paper": Localizer(cmap, cam, T_ce, method="nearest", refine="subpix", polish=False),
         "nearest+edge": Localizer(cmap, cam, T_ce, method="nearest"),
         "fused": Localizer(cmap, cam, T_ce),
+        "fused 2-pass": Localizer(cmap, cam, T_ce, edge_passes=2),
     }
     bare = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50),
                                    cv2.aruco.DetectorParameters())
@@ -134,11 +135,11 @@ def main(argv=None) -> None:
         det_ms = []
         stats = {m: {"pos": [], "rot": [], "ms": [], "fixed": 0, "wrong": 0, "by_d": {}} for m in methods}
         for d, off, T, img in fr:
-            ms, _ = fastest(lambda: bare.detectMarkers(img), args.repeat)
+            ms, _ = fastest(lambda img=img: bare.detectMarkers(img), args.repeat)
             det_ms.append(ms)
             truth_end = T @ T_ce
             for name, loc in methods.items():
-                ms, rec = fastest(lambda: loc.locate(img), args.repeat)
+                ms, rec = fastest(lambda loc=loc, img=img: loc.locate(img), args.repeat)
                 st = stats[name]
                 st["ms"].append(ms)
                 if any(i != 7 for i in rec.marker_ids):

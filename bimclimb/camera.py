@@ -102,7 +102,7 @@ class Camera:
                 f"cx={self.K[0, 2]:.2f}, cy={self.K[1, 2]:.2f}, dist={np.round(self.dist, 6).tolist()})")
 
     # -- geometry -------------------------------------------------------------------------
-    def scaled(self, width: int, height: int) -> "Camera":
+    def scaled(self, width: int, height: int) -> Camera:
         """The same camera for images resized to ``width`` x ``height`` (binning / resizing, not
         cropping).  Pixel centres map as ``u' = (u + 0.5) * s - 0.5``."""
         sx = width / self.width
@@ -214,8 +214,8 @@ def read_camera(path: str | Path) -> Camera:
 
 def _looks_like_filestorage(path: Path, text: str) -> bool:
     head = text.lstrip()[:200]
-    return ("opencv-matrix" in text or head.startswith("%YAML:") or path.suffix.lower() == ".xml"
-            or head.startswith("<?xml") or '"type_id"' in text)
+    return ("opencv-matrix" in text or head.startswith(("%YAML:", "<?xml")) or path.suffix.lower() == ".xml"
+            or '"type_id"' in text)
 
 
 def _load_yaml_or_json(path: Path, text: str) -> Any:
@@ -496,7 +496,7 @@ def _filestorage_to_dict(path: Path) -> dict:
         raise InputError(f"{path}: not a readable hand-eye file")
     out: dict[str, Any] = {}
     root = fs.root()
-    for key in root.keys():
+    for key in root.keys():  # noqa: SIM118 (a cv2.FileNode, not a dict)
         node = root.getNode(key)
         if node.isString():
             out[key] = node.string()
@@ -614,4 +614,4 @@ def write_hand_eye(path: str | Path, T_camera_end: np.ndarray, camera_to_gripper
         write_atomic(path, f"# T_camera_end maps the swinging end's frame to the camera frame; metres\n{key}:\n{rows}\n")
 
 
-__all__ = ["Camera", "read_camera", "write_camera", "read_hand_eye", "write_hand_eye", "PINHOLE", "FISHEYE"]
+__all__ = ["FISHEYE", "PINHOLE", "Camera", "read_camera", "read_hand_eye", "write_camera", "write_hand_eye"]

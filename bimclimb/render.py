@@ -25,10 +25,11 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Iterable
 from dataclasses import asdict, dataclass, fields
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 import numpy as np
 
@@ -65,7 +66,7 @@ class RenderOptions:
     seed: int = 0
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any], origin: str = "options") -> "RenderOptions":
+    def from_dict(cls, data: dict[str, Any], origin: str = "options") -> RenderOptions:
         defaults = {f.name: f.default for f in fields(cls)}
         unknown = sorted(set(data) - set(defaults))
         if unknown:
@@ -250,7 +251,7 @@ def render_view(climbing_map: ClimbingMap, camera: Camera, T_world_camera, optio
             else:
                 cy = y0 if rng.random() < 0.5 else y1
             level = float(rng.uniform(opts.black, opts.white))
-            r = [int(round(cx - w / 2)), int(round(cy - h / 2)), int(round(cx + w / 2)), int(round(cy + h / 2))]
+            r = [round(cx - w / 2), round(cy - h / 2), round(cx + w / 2), round(cy + h / 2)]
             r = [max(0, min(W, r[0])), max(0, min(H, r[1])), max(0, min(W, r[2])), max(0, min(H, r[3]))]
             if r[2] > r[0] and r[3] > r[1]:
                 img[r[1]:r[3], r[0]:r[2]] = level
@@ -286,15 +287,15 @@ def motion_kernel(length: float, angle_deg: float) -> np.ndarray:
     """A normalised line kernel ``length`` pixels long at ``angle_deg``, centred (no shift)."""
     import cv2
 
-    n = int(math.ceil(length)) | 1
+    n = math.ceil(length) | 1
     n += 2
     up = 8
     k = np.zeros((n * up, n * up), np.float32)
     c = (n * up - 1) / 2.0
     dx = math.cos(math.radians(angle_deg)) * length * up / 2
     dy = math.sin(math.radians(angle_deg)) * length * up / 2
-    cv2.line(k, (int(round((c - dx) * 16)), int(round((c - dy) * 16))),
-             (int(round((c + dx) * 16)), int(round((c + dy) * 16))), 1.0, thickness=1, lineType=cv2.LINE_AA,
+    cv2.line(k, (round((c - dx) * 16), round((c - dy) * 16)),
+             (round((c + dx) * 16), round((c + dy) * 16)), 1.0, thickness=1, lineType=cv2.LINE_AA,
              shift=4)
     k = cv2.resize(k, (n, n), interpolation=cv2.INTER_AREA)
     k = (k + k[::-1, ::-1]) / 2  # exactly symmetric: no sub-pixel shift of the image
@@ -322,10 +323,10 @@ def _draw_marker(img: np.ndarray, camera: Camera, mk, T_cm: np.ndarray, front: b
     if np.all(ring_c[:, 2] > 1e-6):
         px = camera.project(ring_c)
         margin = 3
-        x0 = int(math.floor(px[:, 0].min())) - margin
-        x1 = int(math.ceil(px[:, 0].max())) + margin
-        y0 = int(math.floor(px[:, 1].min())) - margin
-        y1 = int(math.ceil(px[:, 1].max())) + margin
+        x0 = math.floor(px[:, 0].min()) - margin
+        x1 = math.ceil(px[:, 0].max()) + margin
+        y0 = math.floor(px[:, 1].min()) - margin
+        y1 = math.ceil(px[:, 1].max()) + margin
         sq = camera.project(np.array([[-s / 2, s / 2, 0], [s / 2, -s / 2, 0], [s / 2, s / 2, 0], [-s / 2, -s / 2, 0]])
                             @ T_cm[:3, :3].T + T_cm[:3, 3])
         box = (float(sq[:, 0].min()), float(sq[:, 1].min()), float(sq[:, 0].max()), float(sq[:, 1].max()))
@@ -390,13 +391,10 @@ def read_poses(path: str | Path) -> list[dict[str, Any]]:
     """Camera poses to render: a JSON list of ``{"name", "T_world_camera"}`` (or a JSON object
     with a ``poses`` list), or JSONL with one such object a line.  A pose may carry its own
     ``options`` (render options overriding the command's)."""
+    from .io import read_text
+
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: cannot read ({exc})") from None
+    text = read_text(path)
     items: list[Any]
     try:
         data = json.loads(text)
@@ -528,5 +526,14 @@ def view_from(T_world_marker, distance: float, off_axis_deg: float = 0.0, azimut
     return T
 
 
-__all__ = ["RenderOptions", "render_view", "read_poses", "look_at", "marker_bits", "motion_kernel",
-           "marker_frame", "synthetic_map", "view_from"]
+__all__ = [
+    "RenderOptions",
+    "look_at",
+    "marker_bits",
+    "marker_frame",
+    "motion_kernel",
+    "read_poses",
+    "render_view",
+    "synthetic_map",
+    "view_from",
+]

@@ -6,7 +6,19 @@ from .localizer import METHODS, REFINES, Localizer, PoseRecord, default_detector
 from .sources import Frame, check_times, iter_frames, name_time, summarize, tum_line, tum_text
 
 __all__ = [
-    "Localizer", "PoseRecord", "METHODS", "REFINES", "default_detector_parameters", "to_gray",
-    "EdgeFit", "refine_edges",
-    "Frame", "iter_frames", "check_times", "name_time", "tum_line", "tum_text", "summarize",
+    "METHODS",
+    "REFINES",
+    "EdgeFit",
+    "Frame",
+    "Localizer",
+    "PoseRecord",
+    "check_times",
+    "default_detector_parameters",
+    "iter_frames",
+    "name_time",
+    "refine_edges",
+    "summarize",
+    "to_gray",
+    "tum_line",
+    "tum_text",
 ]

@@ -12,11 +12,15 @@ ideal (undistorted) image, mapped through the lens model, sampled by ``cv2.remap
 float copy of the marker's region -- finds where each profile crosses the edge with an area
 (first-moment) estimator, which is unbiased under any symmetric blur (defocus, motion), fits a
 straight line to the crossings in ideal coordinates (where the edge *is* straight) with
-robust trimming, and intersects neighbouring lines.  The first pass, on the detector's
-corners, uses profiles half a module long and measures each edge's blur; the second re-centres
-profiles as long as that blur needs on the first pass's lines.  Profiles that are not a clean
-dark-to-bright step (occluders, glare, the image border) are dropped.  All four edges are
-processed together; a marker costs a few hundred microseconds.
+robust trimming, and intersects neighbouring lines.  The profiles reach 0.45 module either
+side of the detected edge: inside the black border module and the white quiet zone (at least
+half a module is assumed), so both plateaus are in every profile.  Profiles that are not a
+clean dark-to-bright step (occluders, glare, the image border) are dropped.  All four edges are
+processed together; a marker costs about half a millisecond.
+
+``passes=2`` adds a second pass: the first measures each edge's blur, the second re-centres
+profiles only as long as that blur needs on the first pass's lines (less noise gathered; a
+little more accurate on blurred, noisy views, ~0.4 ms more).
 
 ``cv2.remap`` quantises sub-pixel positions to 1/32 px; each profile is shifted along itself
 by a different fraction of that step (and the shift accounted for), so the quantisation
@@ -134,10 +138,10 @@ def _pass(roi: _Roi, camera: Camera | None, ideal: np.ndarray, orient: float, r:
     ngood = good.sum(axis=1)
     if ngood.min() < max(4, 0.3 * n_prof):
         return None
-    px = bx + s_rel * nrm[:, 0:1]
-    py = by + s_rel * nrm[:, 1:2]
+    px = bx + s_star * nrm[:, 0:1]
+    py = by + s_star * nrm[:, 1:2]
     w = np.where(good, delta, 0.0)
-    fit = _fit_lines(px, py, w, rounds=3 if not want_width else 2)
+    fit = _fit_lines(px, py, w, rounds=1 if want_width else 2)
     if fit is None:
         return None
     cx, cy, dx, dy, rms, keep = fit
@@ -197,8 +201,8 @@ def _intersect(cx, cy, dx, dy):
 
 
 def refine_edges(gray: np.ndarray, corners: np.ndarray, camera: Camera | None, n_modules: int,
-                 max_profiles: int = 64, max_samples: int = 25, max_shift: float | None = None,
-                 passes: int = 2) -> EdgeFit:
+                 max_profiles: int | None = None, max_samples: int | None = None, max_shift: float | None = None,
+                 passes: int = 1) -> EdgeFit:
     """Refine the four corners (TL, TR, BR, BL; observed pixels) of a marker whose black square
     is ``n_modules`` modules wide (its bits + 2 border modules).  ``gray`` is uint8 (H, W).
 
@@ -206,6 +210,10 @@ def refine_edges(gray: np.ndarray, corners: np.ndarray, camera: Camera | None, n
     back to the input corners with ``ok=False`` when an edge cannot be measured or a corner
     would move more than ``max_shift`` pixels (default: a third of a module, at least 2 px).
     """
+    if max_profiles is None:
+        max_profiles = 96 if passes == 1 else 64
+    if max_samples is None:
+        max_samples = 33 if passes == 1 else 25
     corners = np.asarray(corners, dtype=np.float64).reshape(4, 2)
     distorted = camera is not None and camera.has_distortion
     ideal0 = camera.undistort_pixels(corners) if distorted else corners.copy()

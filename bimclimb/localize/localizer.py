@@ -5,22 +5,30 @@
 Two methods:
 
 * ``"nearest"`` -- the paper's Algorithm 2: of the detected markers the map knows, the one
-  nearest the image centre; its pose from ``SOLVEPNP_IPPE_SQUARE``.
+  nearest the image centre; its pose from ``SOLVEPNP_IPPE_SQUARE`` (both solutions polished by
+  Levenberg-Marquardt, the better kept; ``polish=False`` keeps IPPE's first, as bare OpenCV).
 * ``"fused"`` (default) -- every detected marker the map knows: both IPPE solutions of each are
   hypotheses for the camera pose; each hypothesis is scored by how many of the other markers
-  it reprojects onto their detections (markers it shows from behind, or far off, do not
-  count); the best is refined by Levenberg-Marquardt over all its markers' corners together,
-  markers whose reprojection error stays high are dropped and the pose refined again.
+  it reprojects onto their detections (a marker it shows from behind, or far off, does not
+  count); the best is refined by Levenberg-Marquardt over all its markers' corners together;
+  markers whose reprojection error stays high, or that the joint pose shows from behind, are
+  dropped and the pose refined again.
 
-Both run the same detection: ``cv2.aruco.ArucoDetector`` over all the map's dictionaries at
-once, then the corners refined from the whole length of the black square's edges
-(:mod:`.corners`; ``refine="edges"``) or by one of OpenCV's methods (``"subpix"``,
-``"contour"``, ``"apriltag"``, ``"none"``).
+A lone marker whose two IPPE solutions, polished, fit alike but put the camera apart (a small
+or far marker seen nearly head-on) is not a fix unless a prior pose settles it.
+
+Detection (``refine="edges"``, the default): ``cv2.aruco.ArucoDetector`` over all the map's
+dictionaries at once, first at half resolution (one Gaussian pyramid step, which also smooths
+sensor noise; markers found small there are detected again at full resolution in their own
+region), at full resolution when that finds nothing of the map, then with OpenCV's defaults;
+then the corners from the whole length of the black square's edges (:mod:`.corners`).  The
+other ``refine`` values (``"subpix"``, ``"contour"``, ``"apriltag"``, ``"none"``) run OpenCV's
+detector as it comes with that corner refinement.
 
 Map validation: ids (or dictionaries) the map does not have are ignored and listed under
-``rejected``; a marker shown from behind (seen through the glass: its solved pose puts the
-camera behind its wall) or inconsistent with the other markers is rejected; a pose whose
-reprojection error exceeds ``max_reprojection_px`` is not a fix.
+``rejected``, as are markers too small to measure; a marker shown from behind (seen through the
+glass: the pose puts the camera behind its wall) or inconsistent with the other markers is
+rejected; a pose whose reprojection error exceeds ``max_reprojection_px`` is not a fix.
 """
 
 from __future__ import annotations
@@ -37,7 +45,7 @@ from ..climbmap import ClimbingMap, Marker
 from ..errors import InputError
 from ..kernels.se3 import invert
 from .corners import refine_edges
-from .pose import (covariance_end, faces_camera, ippe_square, project, refine_joint, rms, square_points)
+from .pose import covariance_end, faces_camera, ippe_square, project, refine_joint, rms, square_points
 
 METHODS = ("fused", "nearest")
 REFINES = ("edges", "subpix", "contour", "apriltag", "none")
@@ -150,7 +158,7 @@ class Localizer:
                  method: str = "fused", refine: str = "edges", rescale: bool = False,
                  max_reprojection_px: float = 2.0, consistency_px: float = 6.0,
                  detector_parameters=None, detect_scale: str | float = "auto", polish: bool = True,
-                 min_side_px: float = 20.0, ambiguity_tolerance_m: float = 0.005):
+                 min_side_px: float = 20.0, ambiguity_tolerance_m: float = 0.005, edge_passes: int = 1):
         import cv2
 
         if method not in METHODS:
@@ -166,6 +174,7 @@ class Localizer:
         self.max_reprojection_px = float(max_reprojection_px)
         self.consistency_px = float(consistency_px)
         self.polish = bool(polish)
+        self.edge_passes = int(edge_passes)
         self.min_side_px = float(min_side_px)
         self.ambiguity_tolerance_m = float(ambiguity_tolerance_m)
         self.map_warnings: list[str] = []
@@ -215,8 +224,11 @@ class Localizer:
         if self.fast:
             plain = cv2.aruco.DetectorParameters()
             plain.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_NONE
-            self._half = make(plain)
             self._fallback = make(plain)
+            half = cv2.aruco.DetectorParameters()
+            half.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_NONE
+            half.adaptiveThreshWinSizeMin, half.adaptiveThreshWinSizeMax = 3, 13  # 6 and 26 px at full size
+            self._half = make(half)
         self._cameras: dict[tuple[int, int], Camera] = {(camera.width, camera.height): camera}
         # markers whose pattern, seen from behind (mirrored), reads as a marker of the map:
         # a detection of such an id may be that marker's back through the glass
@@ -261,7 +273,14 @@ class Localizer:
         self._cameras[(width, height)] = cam
         return cam
 
-    def _run(self, det, img: np.ndarray, scale: float = 1.0, offset=(0.0, 0.0)):
+    def _run(self, det, img: np.ndarray, scale: float = 1.0, offset=(0.0, 0.0), pad: int = 0):
+        """Detect with ``det``; corners mapped back to full-resolution image pixels.  ``pad``
+        px of replicated border first: OpenCV 5.1 misses markers whose quiet zone comes
+        within ~12 px of the right or bottom image edge, and a 1 px border is enough."""
+        import cv2
+
+        if pad:
+            img = cv2.copyMakeBorder(img, pad, pad, pad, pad, cv2.BORDER_REPLICATE)
         if len(self._dict_names) > 1:
             corners, ids, _, dict_idx = det.detectMarkersMultiDict(img)
         else:
@@ -272,7 +291,7 @@ class Localizer:
             return out
         shift = 0.5 * (scale - 1.0)  # pixel centres: full = scale * half + (scale - 1) / 2
         for c, i, d in zip(corners, np.asarray(ids).ravel(), np.asarray(dict_idx).ravel()):
-            pts = np.asarray(c, dtype=np.float64).reshape(4, 2) * scale + shift + np.asarray(offset)
+            pts = (np.asarray(c, dtype=np.float64).reshape(4, 2) - pad) * scale + shift + np.asarray(offset)
             out.append((self._dict_names[int(d)], int(i), pts))
         return out
 
@@ -286,18 +305,17 @@ class Localizer:
         half = self.detect_scale == 0.5 or (self.detect_scale == "auto" and min(h, w) >= 600)
         found = []
         if half:
-            found = self._run(self._half, cv2.pyrDown(gray), scale=2.0)
+            found = self._run(self._half, cv2.pyrDown(gray), scale=2.0, pad=2)
             found = [self._closer_look(gray, f) for f in found]
         if not any(f[:2] in self._markers for f in found):
-            found = self._run(self._detector, cv2.GaussianBlur(gray, (3, 3), 0))
+            found = self._run(self._detector, cv2.GaussianBlur(gray, (3, 3), 0), pad=2)
         if not any(f[:2] in self._markers for f in found):
-            found = self._run(self._fallback, gray)
+            found = self._run(self._fallback, gray, pad=2)
         return found
 
     def _closer_look(self, gray: np.ndarray, f):
         """A marker found small at half resolution, detected again at full resolution in its own
         region (its corners from half resolution are too coarse for the edge fit)."""
-        import cv2
 
         dname, mid, pts = f
         side = float(np.mean(np.linalg.norm(np.roll(pts, -1, axis=0) - pts, axis=1)))
@@ -308,7 +326,7 @@ class Localizer:
         x0, y0 = int(max(0, pts[:, 0].min() - m)), int(max(0, pts[:, 1].min() - m))
         x1, y1 = int(min(w, pts[:, 0].max() + m + 1)), int(min(h, pts[:, 1].max() + m + 1))
         roi = np.ascontiguousarray(gray[y0:y1, x0:x1])
-        again = self._run(self._fallback, roi, offset=(x0, y0))
+        again = self._run(self._fallback, roi, offset=(x0, y0), pad=2)
         centre = pts.mean(axis=0)
         for g in again:
             if g[:2] == (dname, mid) and np.linalg.norm(g[2].mean(axis=0) - centre) < 0.25 * side:
@@ -325,7 +343,6 @@ class Localizer:
 
     # ------------------------------------------------------------------------------------------
     def _locate(self, image, name, prior) -> PoseRecord:
-
         gray = to_gray(image, name)
         h, w = gray.shape
         cam = self.camera_for(w, h, name)
@@ -362,7 +379,7 @@ class Localizer:
 
         side = float(np.mean(np.linalg.norm(np.roll(raw, -1, axis=0) - raw, axis=1)))
         if self.refine == "edges":
-            fit = refine_edges(gray, raw, cam, n_mod)
+            fit = refine_edges(gray, raw, cam, n_mod, passes=self.edge_passes)
             if fit.ok:
                 return _Det(mk, raw, fit.ideal, fit.pixels, side, True)
             # fall back: cornerSubPix with a window scaled to the marker's modules
@@ -378,12 +395,9 @@ class Localizer:
     def _world_T_camera(self, d: _Det, T_camera_marker: np.ndarray) -> np.ndarray:
         return self._T_world_marker[d.key] @ invert(T_camera_marker)
 
-    def _pick(self, d: _Det, prior) -> tuple[np.ndarray, float] | None:
-        """One marker's IPPE solution: the better one, or with a prior the one closer to it."""
-        if not d.solutions:
-            return None
-        if prior is None or len(d.solutions) == 1:
-            return d.solutions[0]
+    def _prior_first(self, d: _Det, sols, prior):
+        """``sols`` with the one whose camera orientation is nearest the prior's first (among
+        those that fit within ``max_reprojection_px``)."""
         prior = np.asarray(prior, dtype=np.float64)
 
         def angle(sol):
@@ -391,8 +405,9 @@ class Localizer:
             c = (np.trace(R.T @ prior[:3, :3]) - 1) / 2
             return math.acos(max(-1.0, min(1.0, c)))
 
-        good = [s for s in d.solutions if s[1] <= self.max_reprojection_px] or d.solutions[:1]
-        return min(good, key=angle)
+        good = [s for s in sols if s[1] <= self.max_reprojection_px] or sols[:1]
+        first = min(good, key=angle)
+        return [first] + [s for s in sols if s is not first]
 
     def _finish(self, rec: PoseRecord, T_world_ref: np.ndarray, T_camera_ref: np.ndarray, used: list[_Det],
                 cam: Camera) -> PoseRecord:
@@ -417,7 +432,7 @@ class Localizer:
             rec.markers.append(entry)
         try:
             rec.covariance, rec.sigma_px = covariance_end(T_camera_ref, obj, img, K, T_world_ref, self.T_camera_end)
-        except Exception:  # a degenerate Jacobian is no reason to lose the fix
+        except (np.linalg.LinAlgError, ValueError, FloatingPointError):  # a degenerate Jacobian: keep the fix
             rec.covariance = None
         if err > self.max_reprojection_px:
             rec.ok = False
@@ -431,7 +446,10 @@ class Localizer:
         best first -- or, with a prior, the one nearer the prior first."""
         obj = square_points(d.marker.size)
         out: list[tuple[np.ndarray, float]] = []
-        for T, e in d.solutions[:2]:
+        sols = d.solutions[:2]
+        if self.polish and len(sols) == 2 and prior is None and sols[1][1] > 3.0 * sols[0][1] + 0.3:
+            sols = sols[:1]  # IPPE's second solution fits clearly worse: nothing to polish there
+        for T, e in sols:
             if self.polish:
                 T = refine_joint(T, obj, d.ideal, K)
                 if not faces_camera(T):
@@ -442,8 +460,7 @@ class Localizer:
             out.append((T, e))
         out.sort(key=lambda s: s[1])
         if prior is not None and len(out) > 1:
-            first = self._pick(_Det(d.marker, d.raw, d.ideal, d.pixels, d.side_px, d.refined, out), prior)
-            out = [first] + [s for s in out if s is not first]
+            out = self._prior_first(d, out, prior)
         return out
 
     def _ambiguous(self, d: _Det, sols) -> str | None:
@@ -542,16 +559,21 @@ class Localizer:
             rec.rejected.append(_rej(d, f"reprojection error {errs[worst]:.2f} px in the joint pose"))
         if len(used) == 1:
             d = used[0]
-            sols = self._single(d, K, prior)
-            if prior is None and len(inl) == 1:
-                # a lone marker: both IPPE solutions, polished; refuse a fix they leave open
-                why1 = self._ambiguous(d, sols)
+            if len(inl) == 1:
+                # a lone marker: both IPPE solutions, polished (the prior's first if there is
+                # one); without a prior, refuse a fix they leave open
+                sols = self._single(d, K, prior)
+                if not sols:
+                    rec.rejected.append(_rej(d, "no pose (IPPE failed)"))
+                    rec.reason = "no marker gives a pose"
+                    return rec
+                why1 = self._ambiguous(d, sols) if prior is None else None
                 if why1:
                     rec.rejected.append(_rej(d, why1))
                     rec.reason = f"marker {d.marker.id}: {why1}"
                     return rec
                 T_world_ref, T_camera_ref = self._T_world_marker[d.key], sols[0][0]
-            else:  # what the other (now rejected) markers or the prior chose, polished
+            else:  # the pose the other (now rejected) markers agreed on, polished on this one
                 obj = _obj_in(T_ref_world, self._T_world_marker[d.key], d.marker.size)
                 T_camera_ref = refine_joint(T_camera_ref, obj, d.ideal, K)
         return self._finish(rec, T_world_ref, T_camera_ref, used, cam)

@@ -8,6 +8,8 @@ removed), so every call here uses ``K`` and no distortion.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..kernels.se3 import invert, make_transform
@@ -62,15 +64,17 @@ def ippe_square(ideal: np.ndarray, size: float, K: np.ndarray) -> list[tuple[np.
     obj = square_points(size)
     img = np.ascontiguousarray(ideal, dtype=np.float64).reshape(4, 1, 2)
     try:
-        n, rvecs, tvecs, _ = cv2.solvePnPGeneric(obj, img, K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE)
+        _, rvecs, tvecs, errs = cv2.solvePnPGeneric(obj, img, K, None, flags=cv2.SOLVEPNP_IPPE_SQUARE)
     except cv2.error:
         return []
     out = []
-    for rv, tv in zip(rvecs, tvecs):
+    errs = np.ravel(errs) if errs is not None else [None] * len(rvecs)
+    for rv, tv, e in zip(rvecs, tvecs, errs):
         T = to_transform(rv, tv)
         if not faces_camera(T):
             continue
-        out.append((T, rms(project(T, K, obj), ideal)))
+        # OpenCV's reprojection error is the RMS over both coordinates: x sqrt(2) per point
+        out.append((T, float(e) * math.sqrt(2.0) if e is not None else rms(project(T, K, obj), ideal)))
     out.sort(key=lambda s: s[1])
     return out
 
