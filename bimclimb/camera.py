@@ -35,6 +35,7 @@ import numpy as np
 
 from .errors import InputError
 from .io import write_atomic
+from .kernels.se3 import invert
 
 PINHOLE = "pinhole"
 FISHEYE = "fisheye"
@@ -196,12 +197,7 @@ class Camera:
 def read_camera(path: str | Path) -> Camera:
     """Read a camera calibration file (OpenCV FileStorage or ROS camera_info YAML)."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8", errors="replace")
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such file") from None
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    text = _read_text(path)
     if _looks_like_filestorage(path, text):
         return _read_filestorage_camera(path)
     data = _load_yaml_or_json(path, text)
@@ -210,6 +206,17 @@ def read_camera(path: str | Path) -> Camera:
     if not isinstance(data, dict):
         raise InputError(f"{path}: not a camera calibration (top level is not a mapping)")
     return _camera_from_mapping(path, data)
+
+
+def _read_text(path: Path) -> str:
+    """The file's text (undecodable bytes replaced: FileStorage files may carry them in
+    comments); one-line :class:`InputError` naming the file otherwise."""
+    try:
+        return path.read_text(encoding="utf-8", errors="replace")
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such file") from None
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read ({exc.strerror or exc})") from None
 
 
 def _looks_like_filestorage(path: Path, text: str) -> bool:
@@ -465,12 +472,7 @@ def read_hand_eye(path: str | Path | None, inverse: bool = False) -> np.ndarray:
     if path is None:
         return np.eye(4)
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8", errors="replace")
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such file") from None
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    text = _read_text(path)
     if _looks_like_filestorage(path, text):
         data = _filestorage_to_dict(path)
     else:
@@ -481,7 +483,7 @@ def read_hand_eye(path: str | Path | None, inverse: bool = False) -> np.ndarray:
     if named is not None and inverse and named == "camera_end":
         raise InputError(f"{path}: holds T_camera_end, but the camera-to-gripper flag says it is T_end_camera")
     if named == "end_camera" or (named is None and inverse):
-        T = _invert(T)
+        T = invert(T)
     return T
 
 
@@ -589,13 +591,6 @@ def _rigid(path: Path, R: np.ndarray, t: np.ndarray, key: str) -> np.ndarray:
     return T
 
 
-def _invert(T: np.ndarray) -> np.ndarray:
-    out = np.eye(4)
-    out[:3, :3] = T[:3, :3].T
-    out[:3, 3] = -T[:3, :3].T @ T[:3, 3]
-    return out
-
-
 def write_hand_eye(path: str | Path, T_camera_end: np.ndarray, camera_to_gripper: bool = False) -> None:
     """Write ``T_camera_end`` as YAML (JSON when the suffix is .json).  ``camera_to_gripper``
     writes its inverse under the unnamed key ``T``, as ``cv2.calibrateHandEye`` output would be
@@ -603,7 +598,7 @@ def write_hand_eye(path: str | Path, T_camera_end: np.ndarray, camera_to_gripper
     path = Path(path)
     T = np.asarray(T_camera_end, dtype=np.float64)
     if camera_to_gripper:
-        data = {"T": _invert(T).tolist()}
+        data = {"T": invert(T).tolist()}
     else:
         data = {"T_camera_end": T.tolist()}
     if path.suffix.lower() == ".json":
