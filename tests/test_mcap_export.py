@@ -237,3 +237,16 @@ def test_export_command(cmap, tmp_path, mcap_file):
     assert res.exit_code == 0, res.output
     assert out.read_bytes() == mcap_file.read_bytes()
     assert read_map_from_mcap(out) == cmap
+
+
+def test_compile_writes_mcap_beside_the_map(tmp_path):
+    from click.testing import CliRunner
+
+    from bimclimb.cli import main
+    from bimclimb.io import read_map
+    from bimclimb.mcap_export import read_map_from_mcap
+
+    out, mc = tmp_path / "m.json", tmp_path / "m.mcap"
+    res = CliRunner().invoke(main, ["compile", str(SAMPLES / "facade_ifc4_mm.ifc"), "-o", str(out), "--mcap", str(mc), "-q"])
+    assert res.exit_code == 0, res.output
+    assert read_map_from_mcap(mc) == read_map(out)
