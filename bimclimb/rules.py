@@ -6,6 +6,7 @@ them; example::
     # bimclimb rules file
     panel_containers = ["IfcCurtainWall", "IfcWindow"]   # plates aggregated by these are walls
     envelope_classes = ["IfcRailing", "IfcBuildingElementProxy", "IfcFurnishingElement"]
+    building_centre = [12.0, 8.5, 3.0]   # inside the building: unmarked panels face away from it
 
     [[rule]]                       # applied after the defaults, in order; the last match wins
     select = "IfcWall"             # an ifcopenshell.util.selector query: class,
@@ -65,6 +66,11 @@ class Rules(BaseModel):
     envelope_classes: list[str] = Field(
         default_factory=lambda: ["IfcRailing", "IfcBuildingElementProxy"],
         description="other components wrapped in enveloping cylinders (without a marker property)",
+    )
+    building_centre: list[float] | None = Field(
+        None, min_length=3, max_length=3,
+        description="a point inside the building [x, y, z] in project coordinates (metres): a panel's "
+        "exterior face is the one facing away from it (default: computed from the model's elements)",
     )
     marker_property: str = Field("MarkerId", description="integer property that makes an element a marker")
     default_dictionary: str = Field("DICT_4X4_50", description="dictionary of markers without a Dictionary property")

@@ -123,3 +123,22 @@ def test_nested_curtain_walls_and_plates_under_assemblies(tmp_path):
     assert assembly.GlobalId not in frames  # a grouping aggregate without a body is no frame
     report = compile_model(path).report
     assert not [w for w in report.warnings if w.guid in (assembly.GlobalId, outer.GlobalId, inner.GlobalId)]
+
+
+def test_building_centre_rule_decides_the_exterior_side(tmp_path):
+    """A point given as inside the building flips which face of an unmarked panel is exterior."""
+    import numpy as np
+
+    base = compile_model(FACADE).map
+    w = next(x for x in base.walls if x.side == "exterior")
+    c = np.array(w.polygon).mean(axis=0)
+    outside = (c + 5.0 * np.array(w.normal)).tolist()  # a "building" on the exterior side
+    flipped = compile_model(FACADE, Rules(building_centre=outside)).map
+    (v,) = [x for x in flipped.walls if x.guid == w.guid]
+    assert np.allclose(v.normal, -np.array(w.normal), atol=1e-9)
+    rules = tmp_path / "r.toml"
+    rules.write_text(f"building_centre = {outside}\n")
+    out = tmp_path / "m.json"
+    res = run("compile", FACADE, "-o", out, "--rules", rules, "-q")
+    assert res.exit_code == 0, res.output
+    assert next(x for x in json.loads(out.read_text())["walls"] if x["guid"] == w.guid)["normal"] == v.normal

@@ -106,7 +106,10 @@ def _compile(path, rules: Rules, allow_empty: bool, progress, start_time, fast_p
     envelopes, env_issues = extract_frames(cls.envelopes, "envelope", meshes)
     issues += frame_issues + env_issues
     clock.lap("frames")
-    centre = building_centre(meshes, placement_origins(model.file, cls.context, model.unit_scale))
+    if rules.building_centre is not None:
+        centre = np.array(rules.building_centre, dtype=float)
+    else:
+        centre = building_centre(meshes, placement_origins(model.file, cls.context, model.unit_scale))
     faces_with_markers: dict[int, set[int]] = {}
     for m in markers:
         faces_with_markers.setdefault(m.panel_index, set()).add(m.face_index)
