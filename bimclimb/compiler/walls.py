@@ -233,7 +233,8 @@ def choose_walls(
             if abs(d[0] - d[1]) < 1e-6:
                 issues.append(Issue(pf.info.guid, pf.info.ifc_class,
                                     "exterior side ambiguous (the building centre lies in the panel's plane); "
-                                    "took the face whose normal points to +x/+y/+z; add a marker or set building_centre in --rules",
+                                    "took the face whose normal points to +x/+y/+z; "
+                                    "add a marker or set building_centre in --rules",
                                     "ambiguous-side"))
                 key = [tuple(np.round(f.normal, 9)) for f in pf.faces]
                 chosen = [0 if key[0] >= key[1] else 1]
