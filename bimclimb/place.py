@@ -19,6 +19,15 @@ Positions: ``per_panel`` N markers on a centred grid, or a grid of pitch ``spaci
 marker keeps at least ``margin`` from the panel's edges, from every frame cylinder
 (``IfcMember``/``IfcBeam``/``IfcColumn``, as the map models them) and from existing markers.
 Ids start at ``start_id`` and skip the ids of the dictionary already used in the model.
+
+Along a plan (``PlaceOptions(along=AlongOptions(plan, camera, T_camera_end, standoff))``):
+markers go only where the suction module's camera would otherwise see none.  For each
+foothold, in plan order, the camera's pose at the observation (pre-suction) point is made
+from the foothold (conventions in :class:`AlongOptions`); when a marker of the model, or one
+placed for an earlier foothold, is in view the foothold is covered; else one marker is placed
+on the foothold's wall where the optical axis meets it, moved to the nearest spot that keeps
+the margins above and is still in view; else the foothold is reported uncovered.  The
+returned :class:`PlacedMarkers` carries the per-foothold report in ``.along``.
 """
 
 from __future__ import annotations
@@ -673,7 +682,12 @@ def place_markers(
     """Add markers to the model at ``source`` (a path, or an open file, which is changed in
     place) and return the file and the markers as ``compile_model`` will read them.
 
-    ``notes`` receives one line per panel (or marker) skipped for lack of room.  Raises
+    ``notes`` receives one line per panel (or marker) skipped for lack of room (along a plan:
+    one line per uncovered foothold).  The markers come as a :class:`PlacedMarkers` list
+    whose ``along`` holds, along a plan (``options.along``), one :class:`FootholdCover` per
+    foothold: ``"covered"`` by markers already in view (ids in ``markers``), ``"placed"``
+    (the new marker's id) or ``"uncovered"`` (``reason``); along a plan no marker fitting is
+    not an error, the footholds are reported instead.  Raises
     :class:`PlaceError` when the model has no climbable panel, ``walls`` names none, no
     marker fits, or the dictionary has too few free ids; :class:`InputError` for bad
     options (an unknown dictionary lists the valid ones)."""

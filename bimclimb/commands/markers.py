@@ -52,8 +52,12 @@ def markers_cmd() -> None:
       bimclimb markers place MODEL.ifc -o MODEL.markers.ifc
           [--dictionary DICT_4X4_50] [--size 0.04] [--per-panel N | --spacing M]
           [--margin M] [--side exterior|interior] [--walls GUID ...] [--start-id N]
+          [--along PLAN.json --camera CAMERA.yaml [--hand-eye HANDEYE.yaml]
+           [--standoff 0.15]]
     adds marker elements (BIMClimb_Marker property set) to the model's
-    climbable panels; `bimclimb compile` then reads them back.
+    climbable panels; `bimclimb compile` then reads them back.  With --along,
+    markers go only where the plan's footholds need one to be seen by the
+    suction module's camera, and footholds with no marker in view are reported.
 
     Run `bimclimb markers print --help` or `bimclimb markers place --help` for
     every option.
@@ -157,26 +161,98 @@ def _size(ctx, param, value):
               help="only these panels or curtain walls (GlobalIds; repeatable or comma-separated)")
 @click.option("--start-id", type=click.IntRange(min=0), default=0, show_default=True, metavar="N",
               help="first id to hand out (ids already in the model for the dictionary are skipped)")
+@click.option("--along", "plan_path", type=click.Path(path_type=Path, dir_okay=False), metavar="PLAN.json",
+              help="place markers where the camera sees one at every foothold of this plan (see above)")
+@click.option("--camera", "camera_path", type=click.Path(path_type=Path, dir_okay=False), metavar="CAMERA.yaml",
+              help="with --along: the suction module camera's calibration (OpenCV or ROS YAML)")
+@click.option("--hand-eye", "hand_eye_path", type=click.Path(path_type=Path, dir_okay=False),
+              metavar="HANDEYE.yaml", help="with --along: T_camera_end (default identity)")
+@click.option("--hand-eye-is-camera-to-gripper", "camera_to_gripper", is_flag=True,
+              help="the hand-eye file is cv2.calibrateHandEye output (camera-to-gripper): invert it")
+@click.option("--standoff", type=click.FloatRange(min=0.0), metavar="METRES",
+              help="with --along: distance of the observation pose from the glass  [default: 0.15]")
 @click.option("-q", "--quiet", is_flag=True, help="no summary on stderr")
-def place_cmd(model, output, dictionary, size, per_panel, spacing, margin, side, walls, start_id, quiet):
+def place_cmd(model, output, dictionary, size, per_panel, spacing, margin, side, walls, start_id, plan_path,
+              camera_path, hand_eye_path, camera_to_gripper, standoff, quiet):
     """Write ArUco markers onto the climbable panels of MODEL (a new IFC file).
 
     Each marker is an IfcBuildingElementProxy (a 0.5 mm thick square solid on
     the panel face, local Z = the face's outward normal, local X = the panel's
     right seen from that side) with the property set BIMClimb_Marker (MarkerId,
     Dictionary, Size), contained in the panel's storey.
+
+    \b
+    --along PLAN.json --camera CAMERA.yaml: for each foothold, in plan order:
+    - a foothold T_world_foothold is the attached suction module's pose:
+      origin on the glass, z out of the glass (the wall's climbable normal);
+    - the swinging end {E} there is that frame turned half a turn about its
+      x axis (z = approach direction, into the glass), so a camera with
+      identity hand-eye looks at the wall, image up = the foothold's +y;
+    - the observation pose (pre-suction point) T_world_end_obs is {E} moved
+      back --standoff metres along the wall's normal, and the camera is
+      T_world_camera = T_world_end_obs . inv(T_camera_end);
+    - a marker (already in the model, or placed for an earlier foothold) is
+      in view when its 4 corners are in front of the camera and inside the
+      image 4 px clear of its border, it is seen from its front, every side
+      of its image is 20 px or more and no frame hides it: the foothold is
+      covered;
+    - else one marker goes on the foothold's wall (its wall_id when the
+      foothold lies on it, else the nearest climbable face within 5 cm)
+      where the optical axis meets it, moved to the nearest spot --margin
+      clear of the edges, frames and markers that is still in view;
+    - when there is none, the foothold is reported uncovered (a warning).
     """
-    from ..place import PlaceOptions, format_summary, place_markers, write_ifc
+    from ..place import (
+        AlongOptions,
+        PlaceOptions,
+        format_along_summary,
+        format_summary,
+        place_markers,
+        write_ifc,
+    )
 
     if per_panel is not None and spacing is not None:
         raise click.UsageError("give either --per-panel or --spacing, not both")
+    along = None
+    if plan_path is None:
+        for name, given in (("--camera", camera_path), ("--hand-eye", hand_eye_path), ("--standoff", standoff),
+                            ("--hand-eye-is-camera-to-gripper", camera_to_gripper or None)):
+            if given is not None:
+                raise click.UsageError(f"{name} goes with --along")
+    else:
+        if camera_path is None:
+            raise click.UsageError("--along needs --camera CAMERA.yaml")
+        if per_panel is not None or spacing is not None:
+            raise click.UsageError("--along places the markers the footholds need: no --per-panel or --spacing")
+        if side != "exterior":
+            raise click.UsageError("--along places markers on the faces the footholds stand on: no --side interior")
+        if hand_eye_path is None and camera_to_gripper:
+            raise click.UsageError("--hand-eye-is-camera-to-gripper given without --hand-eye")
+        from ..camera import read_camera, read_hand_eye
+        from ..plan import read_plan
+
+        along = AlongOptions(plan=read_plan(plan_path), camera=read_camera(camera_path),
+                             T_camera_end=read_hand_eye(hand_eye_path, inverse=camera_to_gripper),
+                             standoff=0.15 if standoff is None else standoff)
     wall_keys = tuple(k.strip() for w in walls for k in w.split(",") if k.strip())
     opts = PlaceOptions(dictionary=dictionary, size=size, per_panel=per_panel, spacing=spacing, margin=margin,
-                        side=side, walls=wall_keys, start_id=start_id)
+                        side=side, walls=wall_keys, start_id=start_id, along=along)
     notes: list[str] = []
     f, placed = place_markers(model, opts, notes=notes.append)
     output = output or _default_ifc(model)
     write_ifc(f, output)
+    if along is not None:
+        # the summary always; the uncovered footholds are warnings (shown even with --quiet)
+        for r in placed.along:
+            if not r.covered:
+                click.echo(f"bimclimb: warning: foothold {r.foothold_id}: {r.describe()}", err=True)
+        if not quiet:
+            for r in placed.along:
+                if r.covered:
+                    click.echo(f"foothold {r.foothold_id}: {r.describe()}", err=True)
+            click.echo(f"{model} -> {output}: {format_along_summary(placed.along)}"
+                       + (f"; {format_summary(placed)}" if placed else ""), err=True)
+        return
     if not quiet:
         for n in notes:
             click.echo(f"bimclimb: note: {n}", err=True)
