@@ -239,15 +239,22 @@ def _load_yaml_or_json(path: Path, text: str) -> Any:
         return None
 
 
-def _read_filestorage_camera(path: Path) -> Camera:
+def _open_filestorage(path: Path, what: str):
+    """``cv2.FileStorage`` opened for reading, or a one-line :class:`InputError`."""
     import cv2
 
     try:
         fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
     except cv2.error as exc:
-        raise InputError(f"{path}: not a readable calibration file ({_cv_message(exc)})") from None
+        raise InputError(f"{path}: not a readable {what} file ({_cv_message(exc)})") from None
     if not fs.isOpened():
-        raise InputError(f"{path}: not a readable calibration file")
+        raise InputError(f"{path}: not a readable {what} file")
+    return fs
+
+
+def _read_filestorage_camera(path: Path) -> Camera:
+
+    fs = _open_filestorage(path, "calibration")
     try:
         K = _fs_matrix(fs, path, "camera_matrix", required=True)
         dist = _fs_matrix(fs, path, "distortion_coefficients", required=False)
@@ -488,14 +495,8 @@ def read_hand_eye(path: str | Path | None, inverse: bool = False) -> np.ndarray:
 
 
 def _filestorage_to_dict(path: Path) -> dict:
-    import cv2
 
-    try:
-        fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
-    except cv2.error as exc:
-        raise InputError(f"{path}: not a readable hand-eye file ({_cv_message(exc)})") from None
-    if not fs.isOpened():
-        raise InputError(f"{path}: not a readable hand-eye file")
+    fs = _open_filestorage(path, "hand-eye")
     out: dict[str, Any] = {}
     root = fs.root()
     for key in root.keys():  # noqa: SIM118 (a cv2.FileNode, not a dict)

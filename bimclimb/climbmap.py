@@ -17,7 +17,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from .errors import MapFormatError
+from .errors import MapFormatError, validation_message
 
 SCHEMA_VERSION = "1.0.0"
 
@@ -181,9 +181,7 @@ def load_map_data(data: Any, origin: str = "<map>") -> ClimbingMap:
     try:
         return ClimbingMap.model_validate(data)
     except ValidationError as exc:
-        err = exc.errors()[0]
-        path = ".".join(str(p) for p in err["loc"])
-        raise MapFormatError(f"{origin}: {path}: {err['msg']}") from None
+        raise MapFormatError(f"{origin}: {validation_message(exc)}") from None
 
 
 def _drop_unknown(data: Any, model: type[BaseModel]) -> Any:

@@ -36,3 +36,10 @@ class GeometryError(BimclimbError):
     def __init__(self, message: str, guid: str | None = None):
         super().__init__(message)
         self.guid = guid
+
+
+def validation_message(exc) -> str:
+    """The first error of a pydantic ``ValidationError`` as ``field.path: message``, for the
+    one-line errors that name the field at fault."""
+    err = exc.errors()[0]
+    return ".".join(str(p) for p in err["loc"]) + ": " + err["msg"]

@@ -17,7 +17,7 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from .errors import MapFormatError
+from .errors import MapFormatError, validation_message
 
 PLAN_SCHEMA_VERSION = "1.0.0"
 
@@ -63,6 +63,4 @@ def read_plan(path: str | Path) -> Plan:
     try:
         return Plan.model_validate(data)
     except ValidationError as exc:
-        err = exc.errors()[0]
-        where = ".".join(str(p) for p in err["loc"])
-        raise MapFormatError(f"{path}: {where}: {err['msg']}") from None
+        raise MapFormatError(f"{path}: {validation_message(exc)}") from None

@@ -31,7 +31,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from .errors import RulesError
+from .errors import RulesError, validation_message
 
 Role = Literal["wall", "frame", "envelope", "ignore"]
 
@@ -94,6 +94,4 @@ def load_rules(path: str | Path | None = None, extra: list[Rule] | None = None, 
     try:
         return Rules.model_validate(data)
     except ValidationError as exc:
-        err = exc.errors()[0]
-        where = ".".join(str(x) for x in err["loc"])
-        raise RulesError(f"{path or 'rules'}: {where}: {err['msg']}") from None
+        raise RulesError(f"{path or 'rules'}: {validation_message(exc)}") from None
