@@ -54,7 +54,7 @@ def compile_model(
 
     Raises :class:`~bimclimb.errors.BimclimbError` subclasses on bad input; elements whose
     geometry fails are skipped and listed in ``report.warnings``.  ``fast_path=False``
-    meshes every element with the geometry kernel (slower; the same map).
+    shapes every element with the geometry kernel (slower; the same map).
     """
     with _gc_paused():
         return _compile(path, rules or Rules(), allow_empty, progress, start_time, fast_path)
@@ -89,27 +89,27 @@ def _compile(path, rules: Rules, allow_empty: bool, progress, start_time, fast_p
         )
     selected = cls.selected
     total = len(selected)
-    meshes, geo_issues = element_shapes(
+    shapes, geo_issues = element_shapes(
         model.file, selected, model.unit_scale, None if progress is None else (lambda n: progress(n, total)),
         fast_path=fast_path,
     )
     issues += geo_issues
     clock.lap("geometry")
     finder = LargeFaceFinder()
-    panel_faces, wall_issues = extract_panel_faces(cls.panels + cls.body_walls, meshes, finder)
+    panel_faces, wall_issues = extract_panel_faces(cls.panels + cls.body_walls, shapes, finder)
     issues += wall_issues
     clock.lap("walls")
-    markers, marker_issues = extract_markers(cls.markers, meshes, panel_faces, LargeFaceFinder(convex=False))
+    markers, marker_issues = extract_markers(cls.markers, shapes, panel_faces, LargeFaceFinder(convex=False))
     issues += marker_issues
     clock.lap("markers")
-    frames, frame_issues = extract_frames(cls.frames, "frame", meshes)
-    envelopes, env_issues = extract_frames(cls.envelopes, "envelope", meshes)
+    frames, frame_issues = extract_frames(cls.frames, "frame", shapes)
+    envelopes, env_issues = extract_frames(cls.envelopes, "envelope", shapes)
     issues += frame_issues + env_issues
     clock.lap("frames")
     if rules.building_centre is not None:
         centre = np.array(rules.building_centre, dtype=float)
     else:
-        centre = building_centre(meshes, placement_origins(model.file, cls.context, model.unit_scale))
+        centre = building_centre(shapes, placement_origins(model.file, cls.context, model.unit_scale))
     faces_with_markers: dict[int, set[int]] = {}
     for m in markers:
         faces_with_markers.setdefault(m.panel_index, set()).add(m.face_index)
@@ -145,11 +145,11 @@ def _compile(path, rules: Rules, allow_empty: bool, progress, start_time, fast_p
     return CompileResult(climbing_map, report)
 
 
-def building_centre(meshes, context: np.ndarray) -> np.ndarray:
+def building_centre(shapes, context: np.ndarray) -> np.ndarray:
     """Mean of the vertex centroids of every selected element and of the placement origins
     of a sample of the other building elements (walls, slabs, spaces): the side of a panel
     facing away from it is its exterior."""
-    centres = [shape.centroid for shape in meshes.values()]
+    centres = [shape.centroid for shape in shapes.values()]
     centres.extend(context)
     if not centres:
         return np.zeros(3)
