@@ -54,7 +54,7 @@ def compile_model(
 
     Raises :class:`~bimclimb.errors.BimclimbError` subclasses on bad input; elements whose
     geometry fails are skipped and listed in ``report.warnings``.  ``fast_path=False``
-    shapes every element with the geometry kernel (slower; the same map).
+    meshes every element with the geometry kernel (slower; the same map).
     """
     with _gc_paused():
         return _compile(path, rules or Rules(), allow_empty, progress, start_time, fast_path)
