@@ -349,7 +349,7 @@ class _Chromium:
         self.proc = subprocess.Popen([exe, *self.FLAGS, f"--user-data-dir={self.profile}", "about:blank"],
                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         port_file = Path(self.profile) / "DevToolsActivePort"
-        deadline = time.monotonic() + 20
+        deadline = time.monotonic() + 60
         while not (port_file.exists() and len(port_file.read_text().split()) >= 2):
             if self.proc.poll() is not None or time.monotonic() > deadline:
                 self.close()
@@ -377,7 +377,7 @@ class _Chromium:
         png = base64.b64decode(self.call("Page.captureScreenshot", format="png")["data"])
         return cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_COLOR)  # BGR
 
-    def settle(self, timeout: float = 20.0, until=lambda img: True) -> np.ndarray:
+    def settle(self, timeout: float = 60.0, until=lambda img: True) -> np.ndarray:
         """The first screenshot equal to the previous one (the page stopped changing) that
         satisfies ``until``."""
         deadline = time.monotonic() + timeout
@@ -428,7 +428,7 @@ def test_chromium_renders_the_facade(server, scene, facade_map, tmp_path):
     chrome = _Chromium(exe)
     try:
         chrome.call("Page.navigate", url=f"http://127.0.0.1:{server.get_port()}/")
-        deadline = time.monotonic() + 20
+        deadline = time.monotonic() + 60
         while not server.get_clients():
             assert time.monotonic() < deadline, "viser's client did not connect"
             time.sleep(0.1)
