@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 import json
 
 import numpy as np
@@ -221,3 +222,13 @@ def test_build_facade_scales(n):
     plates = len(f.by_type("IfcPlate"))
     markers = len(marker_carriers(f))
     assert 0.25 * plates <= markers <= plates
+
+
+def test_committed_samples_are_current(out_dir):
+    """samples/ holds exactly what the generator writes (`make samples` rewrites it)."""
+    root = Path(__file__).resolve().parents[1] / "samples"
+    generated = {p.name for p in out_dir.iterdir() if p.suffix in (".ifc", ".json")}
+    committed = {p.name for p in root.iterdir() if p.suffix in (".ifc", ".json")}
+    assert generated == committed
+    for name in sorted(generated):
+        assert (out_dir / name).read_bytes() == (root / name).read_bytes(), f"samples/{name} is stale: run `make samples`"
