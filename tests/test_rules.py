@@ -142,3 +142,18 @@ def test_building_centre_rule_decides_the_exterior_side(tmp_path):
     res = run("compile", FACADE, "-o", out, "--rules", rules, "-q")
     assert res.exit_code == 0, res.output
     assert next(x for x in json.loads(out.read_text())["walls"] if x["guid"] == w.guid)["normal"] == v.normal
+
+
+def test_predefined_types_as_ifcopenshell_reads_them(real_dir):
+    """The classifier's batch reading of predefined types agrees with
+    ifcopenshell.util.element.get_predefined_type on every element of every model here."""
+    import ifcopenshell.util.element as uel
+
+    from bimclimb.compiler.classify import _PredefinedTypes
+
+    paths = sorted(SAMPLES.glob("facade_*.ifc")) + sorted(real_dir.glob("*.ifc"))
+    for path in paths:
+        f = ifcopenshell.open(str(path))
+        read = _PredefinedTypes(f)
+        for el in f.by_type("IfcElement"):
+            assert read(el) == uel.get_predefined_type(el), (path.name, el.GlobalId)

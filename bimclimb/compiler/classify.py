@@ -103,8 +103,9 @@ def classify(model: LoadedModel, rules: Rules) -> Classification:
         agg = storeys.parent.get(el.id())
         return agg.GlobalId if agg is not None and agg.is_a("IfcElement") else None
 
+    plate_types = _PredefinedTypes(f)
     for el in _by_type(f, "IfcPlate"):
-        ptype = uel.get_predefined_type(el)
+        ptype = plate_types(el)
         if ptype and ptype in rules.panel_predefined_types:
             assign(el, "wall", container_guid(el))
     stop = tuple(rules.panel_containers)
@@ -116,7 +117,7 @@ def classify(model: LoadedModel, rules: Rules) -> Classification:
                     assign(host, "body_wall")
                 continue
             for part in parts:
-                if part.id() in storeys.children and part[_REPRESENTATION] is None:
+                if part.id() in storeys.children and part.get_argument(_REPRESENTATION) is None:
                     continue  # a grouping aggregate (e.g. IfcElementAssembly): its parts count
                 if part.is_a("IfcPlate"):
                     assign(part, "wall", host.GlobalId)
@@ -140,7 +141,7 @@ def classify(model: LoadedModel, rules: Rules) -> Classification:
     groups: dict[str, list[ElementInfo]] = {"wall": [], "body_wall": [], "frame": [], "envelope": []}
     for step_id, r in role.items():
         el = f.by_id(step_id)
-        if el[_REPRESENTATION] is None:
+        if el.get_argument(_REPRESENTATION) is None:
             issues.append(Issue(el.GlobalId, el.is_a(), "no geometry (no Representation)", "no-geometry"))
             continue
         groups[r].append(_info(el, storeys, container_of.get(step_id)))
@@ -153,7 +154,7 @@ def classify(model: LoadedModel, rules: Rules) -> Classification:
     for el in f.by_type("IfcElement"):
         if el.id() not in selected:
             ignored[el.is_a()] = ignored.get(el.is_a(), 0) + 1
-            if not el.is_a("IfcFeatureElement") and el[_PLACEMENT] is not None and el.id() not in storeys.parent:
+            if not el.is_a("IfcFeatureElement") and el.get_argument(_PLACEMENT) is not None and el.id() not in storeys.parent:
                 context.append(el.id())
     context += [s.id() for s in f.by_type("IfcSpace") if s.ObjectPlacement is not None]
     step = max(1, len(context) // CONTEXT_SAMPLES)
@@ -169,6 +170,32 @@ def classify(model: LoadedModel, rules: Rules) -> Classification:
         issues=tuple(issues),
         context=tuple(context),
     )
+
+
+class _PredefinedTypes:
+    """``ifcopenshell.util.element.get_predefined_type`` for many elements, with the type
+    assignments read once: the type object's PredefinedType (its ElementType when
+    USERDEFINED or absent) first, then the occurrence's (its ObjectType when USERDEFINED or
+    absent)."""
+
+    def __init__(self, f: ifcopenshell.file):
+        self.type_of: dict[int, object] = {}
+        for rel in f.by_type("IfcRelDefinesByType"):
+            for el in rel.RelatedObjects:
+                self.type_of[el.id()] = rel.RelatingType
+
+    def __call__(self, el) -> str | None:
+        t = self.type_of.get(el.id())
+        if t is not None:
+            value = getattr(t, "PredefinedType", None)
+            if value == "USERDEFINED" or not value:
+                value = getattr(t, "ElementType", None)
+            if value and value != "NOTDEFINED":
+                return value
+        value = getattr(el, "PredefinedType", None)
+        if value == "USERDEFINED" or not value:
+            value = getattr(el, "ObjectType", None)
+        return value
 
 
 def _subtypes(f: ifcopenshell.file, classes) -> set[str]:
@@ -252,7 +279,7 @@ class _StoreyLookup:
                 break
             path.append(nid)
             if node.is_a() == "IfcBuildingStorey":
-                value = node[_NAME]
+                value = node.get_argument(_NAME)
                 break
             nxt = self.container.get(nid) or self.parent.get(nid)
             if nxt is None:
@@ -269,9 +296,9 @@ _MISSING = object()
 def _info(el, storeys: _StoreyLookup, container: str | None) -> ElementInfo:
     return ElementInfo(
         step_id=el.id(),
-        guid=el[_GLOBAL_ID],
+        guid=el.get_argument(_GLOBAL_ID),
         ifc_class=el.is_a(),
-        name=el[_NAME],
+        name=el.get_argument(_NAME),
         storey=storeys(el),
         container=container,
     )
@@ -291,7 +318,7 @@ def _find_markers(model: LoadedModel, rules: Rules, storeys: _StoreyLookup, issu
     prop_name = rules.marker_property
     found: dict[int, MarkerSpec] = {}
     for prop in f.by_type("IfcPropertySingleValue"):
-        if prop[_PROP_NAME] != prop_name:
+        if prop.get_argument(_PROP_NAME) != prop_name:
             continue
         for pset in f.get_inverse(prop):
             if pset.is_a() != "IfcPropertySet":
@@ -299,7 +326,7 @@ def _find_markers(model: LoadedModel, rules: Rules, storeys: _StoreyLookup, issu
             for rel in f.get_inverse(pset):
                 if rel.is_a() != "IfcRelDefinesByProperties":
                     continue
-                for el in rel[_REL_OBJECTS]:
+                for el in rel.get_argument(_REL_OBJECTS):
                     if el.id() in found or not el.is_a("IfcElement"):
                         continue
                     found[el.id()] = _marker_spec(model, rules, el, pset, prop, storeys)
@@ -307,25 +334,25 @@ def _find_markers(model: LoadedModel, rules: Rules, storeys: _StoreyLookup, issu
 
 
 def _value(prop):
-    v = prop[_PROP_VALUE]
+    v = prop.get_argument(_PROP_VALUE)
     return None if v is None else v.wrappedValue
 
 
 def _marker_spec(model: LoadedModel, rules: Rules, el, pset, prop, storeys: _StoreyLookup) -> MarkerSpec:
     raw = _value(prop)
-    guid = el[_GLOBAL_ID]
+    guid = el.get_argument(_GLOBAL_ID)
     try:
         if isinstance(raw, float) and not raw.is_integer():
             raise ValueError
         marker_id = int(str(raw).strip()) if not isinstance(raw, (int, float)) else int(raw)
     except (TypeError, ValueError):
         raise ModelError(f"marker {guid} ({el.is_a()}): {rules.marker_property} {raw!r} is not an integer") from None
-    values = {p[_PROP_NAME]: p for p in pset[_PSET_PROPS] if p.is_a() == "IfcPropertySingleValue"}
+    values = {p.get_argument(_PROP_NAME): p for p in pset.get_argument(_PSET_PROPS) if p.is_a() == "IfcPropertySingleValue"}
     psets = None
 
     def lookup(name: str):
         nonlocal psets
-        if name in values and values[name][_PROP_VALUE] is not None:
+        if name in values and values[name].get_argument(_PROP_VALUE) is not None:
             return _value(values[name])
         if psets is None:
             psets = uel.get_psets(el)
@@ -349,4 +376,4 @@ def _marker_spec(model: LoadedModel, rules: Rules, el, pset, prop, storeys: _Sto
     n = dictionary_size(canonical)
     if marker_id < 0 or marker_id >= n:
         raise ModelError(f"marker {guid}: id {marker_id} outside {canonical} (ids 0..{n - 1})")
-    return MarkerSpec(_info(el, storeys, None), marker_id, canonical, size, pset[_PSET_NAME])
+    return MarkerSpec(_info(el, storeys, None), marker_id, canonical, size, pset.get_argument(_PSET_NAME))

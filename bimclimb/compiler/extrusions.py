@@ -80,8 +80,8 @@ class PlacementResolver:
         if placement.is_a() != "IfcLocalPlacement":
             raise _Unsupported(placement.is_a())
         # IfcLocalPlacement (PlacementRelTo, RelativePlacement), by position
-        parent = self(placement[0])
-        m = parent @ self.axis(placement[1])
+        parent = self(placement.get_argument(0))
+        m = parent @ self.axis(placement.get_argument(1))
         self.cache[key] = m
         return m
 
@@ -117,12 +117,12 @@ def axis2placement(p, scale: float) -> np.ndarray:
     if p is None:
         return np.eye(4)
     cls = p.is_a()
-    location = p[0]
-    loc = tuple(location[0]) if location is not None else (0.0, 0.0, 0.0)
+    location = p.get_argument(0)
+    loc = tuple(location.get_argument(0)) if location is not None else (0.0, 0.0, 0.0)
     if cls == "IfcAxis2Placement3D":
-        axis, ref = p[1], p[2]
-        zx, zy, zz = _unit(axis[0]) if axis is not None else (0.0, 0.0, 1.0)
-        xx, xy, xz = _unit(ref[0]) if ref is not None else (1.0, 0.0, 0.0)
+        axis, ref = p.get_argument(1), p.get_argument(2)
+        zx, zy, zz = _unit(axis.get_argument(0)) if axis is not None else (0.0, 0.0, 1.0)
+        xx, xy, xz = _unit(ref.get_argument(0)) if ref is not None else (1.0, 0.0, 0.0)
         dot = xx * zx + xy * zy + xz * zz
         if abs(dot) > 1 - 1e-12:  # degenerate RefDirection: fall back to a default X
             xx, xy, xz = (1.0, 0.0, 0.0) if abs(zx) < 0.9 else (0.0, 1.0, 0.0)
@@ -134,8 +134,8 @@ def axis2placement(p, scale: float) -> np.ndarray:
             [[xx, yx, zx, lx * scale], [xy, yy, zy, ly * scale], [xz, yz, zz, lz * scale], [0.0, 0.0, 0.0, 1.0]]
         )
     if cls == "IfcAxis2Placement2D":
-        ref = p[1]
-        xx, xy, _ = _unit(tuple(ref[0])[:2]) if ref is not None else (1.0, 0.0, 0.0)
+        ref = p.get_argument(1)
+        xx, xy, _ = _unit(tuple(ref.get_argument(0))[:2]) if ref is not None else (1.0, 0.0, 0.0)
         m = np.eye(4)
         m[0, 0], m[1, 0], m[0, 1], m[1, 1] = xx, xy, -xy, xx
         m[0, 3], m[1, 3] = loc[0] * scale, loc[1] * scale
@@ -216,8 +216,8 @@ def _cto3d(op, scale: float) -> np.ndarray:
     return m
 
 
-# Attribute positions, the same in IFC2X3, IFC4 and IFC4X3 (reading by position is about
-# 2.5x faster than by name in ifcopenshell 0.9, and this is the hot loop of large models):
+# Attribute positions, the same in IFC2X3, IFC4 and IFC4X3 (``get_argument(i)`` is about 4x
+# faster than reading by name in ifcopenshell 0.9, and this is the hot loop of large models):
 _PRODUCT_PLACEMENT, _PRODUCT_SHAPE = 5, 6  # IfcProduct
 _SHAPE_REPRESENTATIONS = 2  # IfcProductDefinitionShape
 _REP_IDENTIFIER, _REP_ITEMS = 1, 3  # IfcShapeRepresentation
@@ -236,11 +236,11 @@ class PrismReader:
         self.with_features = _elements_with_features(model_file)
 
     def _body_item(self, product):
-        reps = [r for r in product[_PRODUCT_SHAPE][_SHAPE_REPRESENTATIONS]
-                if r[_REP_IDENTIFIER] == "Body" and r[_REP_ITEMS]]
+        reps = [r for r in product.get_argument(_PRODUCT_SHAPE).get_argument(_SHAPE_REPRESENTATIONS)
+                if r.get_argument(_REP_IDENTIFIER) == "Body" and r.get_argument(_REP_ITEMS)]
         if len(reps) != 1:
             raise _Unsupported("not one body representation")
-        items = reps[0][_REP_ITEMS]
+        items = reps[0].get_argument(_REP_ITEMS)
         if len(items) != 1:
             raise _Unsupported("body is not one item")
         item = items[0]
@@ -279,18 +279,18 @@ class PrismReader:
         item, mapped = self._body_item(product)
         if item.is_a() != "IfcExtrudedAreaSolid":
             raise _Unsupported(item.is_a())
-        direction = item[_SOLID_DIRECTION]
+        direction = item.get_argument(_SOLID_DIRECTION)
         d = self.directions.get(direction.id())
         if d is None:
-            d = self.directions[direction.id()] = _unit(direction[0])
+            d = self.directions[direction.id()] = _unit(direction.get_argument(0))
         if abs(d[2] - 1.0) > 1e-12:
             raise _Unsupported("oblique extrusion")
-        depth = float(item[_SOLID_DEPTH]) * self.scale
+        depth = float(item.get_argument(_SOLID_DEPTH)) * self.scale
         if depth <= 0:
             raise _Unsupported("zero depth")
-        pts, radius, pkey = self._profile(item[_SOLID_AREA])
-        placement = self.placements(product[_PRODUCT_PLACEMENT])
-        solid = self.placements.axis(item[_SOLID_POSITION])
+        pts, radius, pkey = self._profile(item.get_argument(_SOLID_AREA))
+        placement = self.placements(product.get_argument(_PRODUCT_PLACEMENT))
+        solid = self.placements.axis(item.get_argument(_SOLID_POSITION))
         matrix = placement @ solid if mapped is None else placement @ mapped @ solid
         return Prism(key=f"{pkey}/{depth:.12g}", placement=placement, matrix=matrix, profile=pts, depth=depth, radius=radius)
 
