@@ -146,7 +146,7 @@ class ClimbingMap(_Model):
 def json_schema() -> dict[str, Any]:
     schema = ClimbingMap.model_json_schema(by_alias=True)
     schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
-    schema["$id"] = f"https://bimclimb.dev/schemas/climbing-map-{SCHEMA_VERSION}.schema.json"
+    schema["$id"] = f"urn:bimclimb:climbing-map:{SCHEMA_VERSION}"
     return schema
 
 
