@@ -480,17 +480,26 @@ class Localizer:
     def _nearest(self, rec, dets, cam, prior) -> PoseRecord:
         cx, cy = (cam.width - 1) / 2.0, (cam.height - 1) / 2.0
         d = min(dets, key=lambda d: float(np.hypot(*(d.raw.mean(axis=0) - (cx, cy)))))
-        sols = self._single(d, cam.K, prior)
+        T_camera_marker = self._lone_pose(rec, d, cam.K, prior, "no pose for the nearest marker")
+        if T_camera_marker is None:
+            return rec
+        return self._finish(rec, self._T_world_marker[d.key], T_camera_marker, [d], cam)
+
+    def _lone_pose(self, rec, d, K, prior, no_pose_reason: str):
+        """A single marker's pose: both IPPE solutions, polished, the prior's first if there
+        is one; without a prior, refuse the fix they leave open.  None (with ``rec``'s reason
+        and rejection filled in) when there is no unambiguous pose."""
+        sols = self._single(d, K, prior)
         if not sols:
             rec.rejected.append(_rej(d, "no pose (IPPE failed)"))
-            rec.reason = "no pose for the nearest marker"
-            return rec
+            rec.reason = no_pose_reason
+            return None
         why = self._ambiguous(d, sols) if prior is None else None
         if why:
             rec.rejected.append(_rej(d, why))
             rec.reason = f"marker {d.marker.id}: {why}"
-            return rec
-        return self._finish(rec, self._T_world_marker[d.key], sols[0][0], [d], cam)
+            return None
+        return sols[0][0]
 
     def _fused(self, rec, dets, cam, prior) -> PoseRecord:
         K = cam.K
@@ -560,19 +569,10 @@ class Localizer:
         if len(used) == 1:
             d = used[0]
             if len(inl) == 1:
-                # a lone marker: both IPPE solutions, polished (the prior's first if there is
-                # one); without a prior, refuse a fix they leave open
-                sols = self._single(d, K, prior)
-                if not sols:
-                    rec.rejected.append(_rej(d, "no pose (IPPE failed)"))
-                    rec.reason = "no marker gives a pose"
+                T_camera_ref = self._lone_pose(rec, d, K, prior, "no marker gives a pose")
+                if T_camera_ref is None:
                     return rec
-                why1 = self._ambiguous(d, sols) if prior is None else None
-                if why1:
-                    rec.rejected.append(_rej(d, why1))
-                    rec.reason = f"marker {d.marker.id}: {why1}"
-                    return rec
-                T_world_ref, T_camera_ref = self._T_world_marker[d.key], sols[0][0]
+                T_world_ref = self._T_world_marker[d.key]
             else:  # the pose the other (now rejected) markers agreed on, polished on this one
                 obj = _obj_in(T_ref_world, self._T_world_marker[d.key], d.marker.size)
                 T_camera_ref = refine_joint(T_camera_ref, obj, d.ideal, K)
