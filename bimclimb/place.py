@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import os
 import uuid
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -1038,7 +1039,22 @@ def _write(f: ifcopenshell.file, scale: float, sites: list[_Site], ids: list[int
             k = counter.get(ent.is_a(), 0)
             counter[ent.is_a()] = k + 1
             ent.GlobalId = _guid(f"{digest}/{ent.is_a()}/{k}")
+        _stamp_owner_histories(f, first_new)
     return placed
+
+
+def _stamp_owner_histories(f: ifcopenshell.file, first_new: int) -> None:
+    """Owner histories this run created record when the change was made; with
+    ``SOURCE_DATE_EPOCH`` set (the reproducible-builds convention) they record that time
+    instead, so the same model and options give the same bytes."""
+    epoch = os.environ.get("SOURCE_DATE_EPOCH")
+    if not epoch or not epoch.strip().isdigit():
+        return
+    for oh in f.by_type("IfcOwnerHistory"):
+        if oh.id() >= first_new:
+            oh.CreationDate = int(epoch)
+            if oh.LastModifiedDate is not None:
+                oh.LastModifiedDate = int(epoch)
 
 
 def format_summary(placed: list[PlacedMarker]) -> str:

@@ -228,3 +228,24 @@ def test_placed_markers_print(tmp_path):
 
     assert write_sheets(m, tmp_path / "r.pdf") >= 1
     assert Path(tmp_path / "r.pdf").stat().st_size > 0
+
+
+def test_same_model_same_bytes_with_source_date_epoch(tmp_path, monkeypatch):
+    """Owner histories record the time of the change; SOURCE_DATE_EPOCH makes it fixed, so
+    placing twice gives identical files (IFC2X3 needs owner histories)."""
+    import time
+
+    from bimclimb.place import write_ifc
+
+    path = REAL / "revit2021_tested_sample_project.ifc"
+    if not path.exists():
+        pytest.skip("real files missing")
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "1767225600")
+    outs = []
+    for i in range(2):
+        f, _ = place_markers(path, PlaceOptions())
+        write_ifc(f, tmp_path / f"p{i}.ifc")
+        outs.append((tmp_path / f"p{i}.ifc").read_bytes())
+        time.sleep(1.1)
+    assert outs[0] == outs[1]
+    assert b"1767225600" in outs[0]
