@@ -693,11 +693,7 @@ def place_markers(
     marker fits, or the dictionary has too few free ids; :class:`InputError` for bad
     options (an unknown dictionary lists the valid ones)."""
     from .compiler.classify import classify
-    from .compiler.frames import extract_frames
-    from .compiler.geometry import element_shapes, placement_origins
-    from .compiler.markers import extract_markers
-    from .compiler.pipeline import building_centre
-    from .compiler.walls import LargeFaceFinder, choose_walls, extract_panel_faces
+    from .compiler.pipeline import extract
     from .rules import Rules
 
     opts = (options or PlaceOptions()).validated()
@@ -712,17 +708,10 @@ def place_markers(
             f"{where}: no climbable panel to put markers on (no IfcPlate in an IfcCurtainWall, "
             "no CURTAIN_PANEL plate)"
         )
-    shapes, _ = element_shapes(f, cls.selected, model.unit_scale)
-    finder = LargeFaceFinder()
-    panel_faces, _ = extract_panel_faces(cls.panels + cls.body_walls, shapes, finder)
-    existing, _ = extract_markers(cls.markers, shapes, panel_faces, finder)
-    frame_out, _ = extract_frames(cls.frames, "frame", shapes)
-    frames = [fo.cylinder for fo in frame_out]
-    centre = building_centre(shapes, placement_origins(f, cls.context, model.unit_scale))
-    faces_with_markers: dict[int, set[int]] = {}
-    for m in existing:
-        faces_with_markers.setdefault(m.panel_index, set()).add(m.face_index)
-    walls, _ = choose_walls(panel_faces, faces_with_markers, centre)
+    # the compiler's own stages, so placement sees the map `compile` will write
+    ex = extract(model, cls, rules)
+    panel_faces, existing, walls = ex.panel_faces, ex.markers, ex.walls
+    frames = [fo.cylinder for fo in ex.frames]
     if not walls:
         raise PlaceError(f"{where}: no climbable panel to put markers on (every panel was skipped)")
     climb: dict[int, int] = {}
@@ -742,8 +731,7 @@ def place_markers(
             )
 
     if opts.along is not None:
-        envelopes, _ = extract_frames(cls.envelopes, "envelope", shapes)
-        occluders = frames + [e.cylinder for e in envelopes]
+        occluders = frames + [e.cylinder for e in ex.envelopes]
         return _place_along(f, model, opts, cls, panel_faces, existing, frames, occluders, walls, chosen, note)
 
     sites: list[_Site] = []

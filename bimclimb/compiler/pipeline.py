@@ -87,42 +87,17 @@ def _compile(path, rules: Rules, allow_empty: bool, progress, start_time, fast_p
             f"{Path(path)}: no climbable panel (no IfcPlate in an IfcCurtainWall, no CURTAIN_PANEL plate; "
             "--rules or --panels-under/--walls select others); pass --allow-empty to write a map without walls"
         )
-    selected = cls.selected
-    total = len(selected)
-    shapes, geo_issues = element_shapes(
-        model.file, selected, model.unit_scale, None if progress is None else (lambda n: progress(n, total)),
-        fast_path=fast_path,
-    )
-    issues += geo_issues
-    clock.lap("geometry")
-    finder = LargeFaceFinder()
-    panel_faces, wall_issues = extract_panel_faces(cls.panels + cls.body_walls, shapes, finder)
-    issues += wall_issues
-    clock.lap("walls")
-    markers, marker_issues = extract_markers(cls.markers, shapes, panel_faces, LargeFaceFinder(convex=False))
-    issues += marker_issues
-    clock.lap("markers")
-    frames, frame_issues = extract_frames(cls.frames, "frame", shapes)
-    envelopes, env_issues = extract_frames(cls.envelopes, "envelope", shapes)
-    issues += frame_issues + env_issues
-    clock.lap("frames")
-    if rules.building_centre is not None:
-        centre = np.array(rules.building_centre, dtype=float)
-    else:
-        centre = building_centre(shapes, placement_origins(model.file, cls.context, model.unit_scale))
-    faces_with_markers: dict[int, set[int]] = {}
-    for m in markers:
-        faces_with_markers.setdefault(m.panel_index, set()).add(m.face_index)
-    walls, choose_issues = choose_walls(panel_faces, faces_with_markers, centre)
-    issues += choose_issues
-    clock.lap("walls")
+    total = len(cls.selected)
+    ex = extract(model, cls, rules, fast_path, None if progress is None else (lambda n: progress(n, total)), clock)
+    issues += ex.issues
+    walls, markers = ex.walls, ex.markers
     if not walls and not allow_empty:
         why = "no climbable panel"
         skipped = [i for i in issues if i.code in ("not-thin-solid", "geometry-failed")]
         if skipped:
             why += f" ({len(skipped)} panel(s) skipped, e.g. {skipped[0].guid}: {skipped[0].message})"
         raise ModelError(f"{Path(path)}: {why}; pass --allow-empty to write a map without walls")
-    climbing_map = assemble(model.source, walls, markers, frames + envelopes)
+    climbing_map = assemble(model.source, walls, markers, ex.frames + ex.envelopes)
     clock.lap("assemble")
     counts = {
         "walls": len(climbing_map.walls),
@@ -143,6 +118,53 @@ def _compile(path, rules: Rules, allow_empty: bool, progress, start_time, fast_p
         total_seconds=0.0,
     )
     return CompileResult(climbing_map, report)
+
+
+@dataclass(frozen=True)
+class Extraction:
+    """The stages' outputs between classification and assembly (for tools that build on
+    the compiler, such as marker placement)."""
+
+    shapes: dict
+    panel_faces: list
+    markers: list
+    frames: list
+    envelopes: list
+    walls: list
+    issues: list
+
+
+def extract(
+    model, cls, rules: Rules, fast_path: bool = True, progress: Callable[[int], None] | None = None,
+    clock: _Clock | None = None,
+) -> Extraction:
+    """Geometry, walls, markers, frames and the climbable faces of a classified model."""
+    clock = clock or _Clock()
+    issues: list[Issue] = []
+    shapes, geo_issues = element_shapes(model.file, cls.selected, model.unit_scale, progress, fast_path=fast_path)
+    issues += geo_issues
+    clock.lap("geometry")
+    panel_faces, wall_issues = extract_panel_faces(cls.panels + cls.body_walls, shapes, LargeFaceFinder())
+    issues += wall_issues
+    clock.lap("walls")
+    markers, marker_issues = extract_markers(cls.markers, shapes, panel_faces, LargeFaceFinder(convex=False))
+    issues += marker_issues
+    clock.lap("markers")
+    frames, frame_issues = extract_frames(cls.frames, "frame", shapes)
+    envelopes, env_issues = extract_frames(cls.envelopes, "envelope", shapes)
+    issues += frame_issues + env_issues
+    clock.lap("frames")
+    if rules.building_centre is not None:
+        centre = np.array(rules.building_centre, dtype=float)
+    else:
+        centre = building_centre(shapes, placement_origins(model.file, cls.context, model.unit_scale))
+    faces_with_markers: dict[int, set[int]] = {}
+    for m in markers:
+        faces_with_markers.setdefault(m.panel_index, set()).add(m.face_index)
+    walls, choose_issues = choose_walls(panel_faces, faces_with_markers, centre)
+    issues += choose_issues
+    clock.lap("walls")
+    return Extraction(shapes, panel_faces, markers, frames, envelopes, walls, issues)
 
 
 def building_centre(shapes, context: np.ndarray) -> np.ndarray:

@@ -191,13 +191,6 @@ def polygon_area(polygon: np.ndarray) -> float:
     return 0.5 * float(np.linalg.norm(cross_rows(p, q).sum(axis=0)))
 
 
-def to_plane(polygon: np.ndarray, normal: np.ndarray, origin: np.ndarray | None = None) -> np.ndarray:
-    """2D coordinates ``(k, 2)`` of 3D points in the plane basis of ``normal``."""
-    basis = plane_basis(normal)
-    o = polygon[0] if origin is None else origin
-    return (np.asarray(polygon) - o) @ basis.T
-
-
 def is_convex(polygon: np.ndarray, normal: np.ndarray, tol: float = TOL.collinear) -> bool:
     """True when the polygon ``(k, 3)`` turns left (about ``normal``) at every vertex."""
     p = np.asarray(polygon, dtype=float)
