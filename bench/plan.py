@@ -2,7 +2,11 @@
 
 The façade is :func:`bimclimb.samplegen.build_facade` with 8 panels (10 m) per curtain wall,
 so a 20 m traverse from the middle of one curtain wall crosses the next one whole and ends in
-the middle of the third: two outer-corner transitions.  For each façade size it compiles the
+the middle of the third: two outer-corner transitions.  Every marker is on the exterior, the
+side the robot climbs (``interior_markers=False``).  The compiler's test façade also puts a
+marker on the interior face of every sixth panel or so, whose climbable face is then indoors:
+the exterior route has a hole there.  That ``mixed`` form is planned too, with no goal
+(``--mixed``).  For each façade size it compiles the
 map (not timed), then times ``Planner(map, robot)`` + ``plan(start, goal)`` (best of
 ``--repeat``) and prints steps against the lower bound (straight-line distance / longest
 stride + one step per transition).
@@ -74,36 +78,39 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", default="1250,2500,5000")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--mixed", action="store_true", help="also plan on the façade with interior markers (no goal)")
     args = ap.parse_args()
     sizes = [int(x) for x in args.sizes.split(",")]
     robot = load_robot()
     ok = True
     rows = []
     print(f"{'elements':>8} {'walls':>6} {'frames':>6} | {'dist m':>6} {'steps':>5} {'bound':>5} {'ratio':>5} "
-          f"{'trans':>5} | {'plan s':>7} {'ms/step':>7} {'expanded':>8}")
+          f"{'trans':>5} | {'plan s':>7} {'ms/step':>7} {'expanded':>8}  façade")
     with tempfile.TemporaryDirectory() as tmp:
-        for n in sizes:
-            path = Path(tmp) / f"facade_{n}.ifc"
-            build_facade(n, columns=COLUMNS).write(str(path))
-            m = compile_model(path).map
-            index = WallIndex(m, robot)
-            eps = []
-            for p in endpoints(m):
-                wid, _ = index.snap(p)
-                uv, _ = index.nearest_feasible(wid, p)      # a valid cup position near the point
-                eps.append(Endpoint(wall=wid, uv=(float(uv[0]), float(uv[1])), text=f"{wid}:{uv[0]:.3f},{uv[1]:.3f}"))
-            start, goal = eps
-            best, plan = float("inf"), None
-            for _ in range(args.repeat):
-                t0 = time.perf_counter()
-                plan = Planner(m, robot).plan(start, goal)
-                best = min(best, time.perf_counter() - t0)
-            r = plan.report
-            ratio = r.steps / r.lower_bound_steps
-            rows.append((n, best, r.steps, ratio, r.transitions))
-            print(f"{n:>8} {len(m.walls):>6} {len(m.frames):>6} | {r.distance:>6.2f} {r.steps:>5} "
-                  f"{r.lower_bound_steps:>5} {ratio:>5.2f} {r.transitions:>5} | {best:>7.3f} "
-                  f"{best / max(r.steps, 1) * 1000:>7.1f} {r.expanded:>8}")
+        for form in ("exterior", "mixed") if args.mixed else ("exterior",):
+            for n in sizes:
+                path = Path(tmp) / f"facade_{form}_{n}.ifc"
+                build_facade(n, columns=COLUMNS, interior_markers=form == "mixed").write(str(path))
+                m = compile_model(path).map
+                index = WallIndex(m, robot)
+                eps = []
+                for p in endpoints(m):
+                    wid, _ = index.snap(p)
+                    uv, _ = index.nearest_feasible(wid, p)      # a valid cup position near the point
+                    eps.append(Endpoint(wall=wid, uv=(float(uv[0]), float(uv[1])), text=f"{wid}:{uv[0]:.3f},{uv[1]:.3f}"))
+                start, goal = eps
+                best, plan = float("inf"), None
+                for _ in range(args.repeat):
+                    t0 = time.perf_counter()
+                    plan = Planner(m, robot).plan(start, goal)
+                    best = min(best, time.perf_counter() - t0)
+                r = plan.report
+                ratio = r.steps / r.lower_bound_steps
+                if form == "exterior":
+                    rows.append((n, best, r.steps, ratio, r.transitions))
+                print(f"{n:>8} {len(m.walls):>6} {len(m.frames):>6} | {r.distance:>6.2f} {r.steps:>5} "
+                      f"{r.lower_bound_steps:>5} {ratio:>5.2f} {r.transitions:>5} | {best:>7.3f} "
+                      f"{best / max(r.steps, 1) * 1000:>7.1f} {r.expanded:>8}  {form}")
     print()
     for n, t, steps, ratio, trans in rows:
         good = ratio <= 1.15

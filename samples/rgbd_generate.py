@@ -8,12 +8,13 @@ import subprocess
 import sys
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent / "rgbd"
+ROOT = Path(__file__).resolve().parents[1]
+HERE = Path("samples") / "rgbd"     # relative to ROOT: the outputs name no one's checkout
 
 
 def main() -> int:
     cli = [sys.executable, "-m", "bimclimb.cli"]
-    shutil.rmtree(HERE / "seq", ignore_errors=True)
+    shutil.rmtree(ROOT / HERE / "seq", ignore_errors=True)
     steps = [
         ["rgbd-synth", "-o", HERE / "seq", "--path", "3", "--duration", "0.2", "--depth-size", "256x212",
          "--color-size", "320x180", "--background-frames", "1", "--imu", "hard"],
@@ -22,8 +23,8 @@ def main() -> int:
         ["fuse", "--imu", HERE / "seq/imu.csv", "--track", HERE / "track.jsonl", "-o", HERE / "fused.jsonl", "-q"],
     ]
     for step in steps:
-        subprocess.run([*cli, *map(str, step)], check=True)
-    (HERE / "seq" / "robot_box.yaml").unlink()   # the sample robot lives beside the folder
+        subprocess.run([*cli, *map(str, step)], check=True, cwd=ROOT)
+    (ROOT / HERE / "seq" / "robot_box.yaml").unlink()   # the sample robot lives beside the folder
     return 0
 
 

@@ -105,9 +105,76 @@ def test_every_foothold_is_a_valid_cup_on_glass(planned, facade_map):
             if mk.wall_id == f.wall_id:
                 M = np.asarray(mk.corners)
                 assert Polygon(np.stack([M @ e1, M @ e2], 1)).distance(c) >= mod.footprint_radius - 1e-9
-        for fr in facade_map.frames:  # the module body (axis from the cup up the normal) clears each frame
-            d = _seg_seg_brute(T[:3, 3], T[:3, 3] + T[:3, 2] * mod.height, np.array(fr.p0), np.array(fr.p1))
-            assert d >= mod.footprint_radius + fr.radius + ROBOT.planning.clearance - 1e-3
+    # the module body (a cylinder of the footprint radius standing the module height on its cup)
+    # clears every frame by the clearance: against dense samples of each frame's hull surface
+    # (or of its cylinder where it has no hull)
+    for f in plan.footholds:
+        body = _cylinder_surface(np.array(f.T_world_foothold), mod.footprint_radius, mod.height)
+        _assert_clear(body, facade_map, ROBOT.planning.clearance, f"foothold {f.id} module")
+
+
+def _cylinder_surface(T, radius, height, spacing=0.004):
+    """Points on the surface of a cylinder standing on frame T's xy plane (axis T's z)."""
+    k = int(2 * np.pi * radius / spacing) + 1
+    a = np.linspace(0, 2 * np.pi, k, endpoint=False)
+    ring = np.stack([np.cos(a), np.sin(a)], 1)
+    hs = np.linspace(0, height, int(height / spacing) + 2)
+    side = [(radius * ring[:, 0, None] * T[:3, 0] + radius * ring[:, 1, None] * T[:3, 1]) + h * T[:3, 2] for h in hs]
+    caps = []
+    for r in np.linspace(0, radius, int(radius / spacing) + 1)[:-1]:
+        for h in (0.0, height):
+            caps.append(r * ring[:, 0, None] * T[:3, 0] + r * ring[:, 1, None] * T[:3, 1] + h * T[:3, 2])
+    return T[:3, 3] + np.vstack(side + caps)
+
+
+def _hull_samples(vertices, faces, lo, hi, spacing=0.004):
+    """Dense points on a hull's triangles within the box lo..hi: each triangle halved across
+    its longest edge until every edge is under ``spacing``, parts outside the box dropped on
+    the way."""
+    V = np.asarray(vertices, float)
+    T = V[np.asarray(faces, int)]                       # (k, 3, 3)
+    out = []
+    while len(T):
+        keep = np.all(T.min(axis=1) <= hi, axis=1) & np.all(T.max(axis=1) >= lo, axis=1)
+        T = T[keep]
+        L = np.linalg.norm(T - np.roll(T, -1, axis=1), axis=2)   # edge i: vertex i -> i + 1
+        small = L.max(axis=1) <= spacing
+        out.append(T[small].reshape(-1, 3))
+        T, L = T[~small], L[~small]
+        i = L.argmax(axis=1)
+        r = np.arange(len(T))
+        a, b, c = T[r, i], T[r, (i + 1) % 3], T[r, (i + 2) % 3]
+        m = (a + b) / 2
+        T = np.concatenate([np.stack([a, m, c], 1), np.stack([m, b, c], 1)])
+    return np.vstack(out) if out else np.zeros((0, 3))
+
+
+def _assert_clear(points, climbing_map, clear, what, spacing=0.004):
+    """Every point keeps ``clear`` (less the sampling error, the samples' ``spacing``) from every
+    frame: from its hull's dense surface samples and outside it (scipy's half-spaces), or from
+    its cylinder."""
+    from scipy.spatial import ConvexHull, cKDTree
+
+    lo, hi = points.min(0) - clear - 0.02, points.max(0) + clear + 0.02
+    worst = math.inf
+    for fr in climbing_map.frames:
+        a, b = np.array(fr.p0), np.array(fr.p1)
+        if np.any(np.minimum(a, b) - fr.radius > hi) or np.any(np.maximum(a, b) + fr.radius < lo):
+            continue
+        if fr.hull is None:
+            d = _point_seg(points, a, b).min() - fr.radius
+        else:
+            V = np.asarray(fr.hull.vertices)
+            eq = ConvexHull(V).equations
+            inside = (points @ eq[:, :3].T + eq[:, 3] <= 0).all(axis=1)
+            assert not inside.any(), (what, fr.id, "inside the hull")
+            S = _hull_samples(V, fr.hull.faces, lo, hi, spacing)
+            if not len(S):
+                continue
+            d = cKDTree(S).query(points, distance_upper_bound=clear + 0.05)[0].min()
+        worst = min(worst, d)
+        assert d >= clear - spacing, (what, fr.id, d)
+    return worst
 
 
 def _seg_seg_brute(a0, a1, b0, b1, n=200):
@@ -147,7 +214,6 @@ def test_each_step_lands_by_forward_kinematics_within_limits(planned):
 def test_every_swing_is_collision_free_by_dense_sampling(planned, facade_map):
     plan, _ = planned
     clear = ROBOT.planning.clearance
-    frames = [(np.array(f.p0), np.array(f.p1), f.radius, f.id) for f in facade_map.frames]
     walls = [(_wall2d(w), np.asarray(w.normal), np.asarray(w.polygon[0]), w.id) for w in facade_map.walls]
     worst = math.inf
     for s in plan.steps:
@@ -159,11 +225,12 @@ def test_every_swing_is_collision_free_by_dense_sampling(planned, facade_map):
             T = F[:, cap.link]
             p0 = T[:, :3, :3] @ np.array(cap.p0) + T[:, :3, 3]
             p1 = T[:, :3, :3] @ np.array(cap.p1) + T[:, :3, 3]
-            pts = (p0[:, None] + np.linspace(0, 1, 25)[None, :, None] * (p1 - p0)[:, None]).reshape(-1, 3)
-            for a, b, r, fid in frames:
-                d = _point_seg(pts, a, b).min() - r - cap.radius
-                worst = min(worst, d)
-                assert d >= clear - 2e-3, (s.index, cap.link, fid, d)
+            pts = p0[:, None] + np.linspace(0, 1, 25)[None, :, None] * (p1 - p0)[:, None]     # (configs, 25, 3)
+            # the capsule's axis keeps its radius plus the clearance from every frame
+            for chunk in np.array_split(pts, max(1, len(pts) // 30)):
+                worst = min(worst, _assert_clear(chunk.reshape(-1, 3), facade_map, clear + cap.radius,
+                                                 f"step {s.index} link {cap.link}", spacing=0.008))
+            pts = pts.reshape(-1, 3)
             for (poly, e1, e2), n, o, wid in walls:
                 # distance to the glass polygon: in-plane distance (shapely) and height
                 hgt = (pts - o) @ n
@@ -171,6 +238,12 @@ def test_every_swing_is_collision_free_by_dense_sampling(planned, facade_map):
                 for p, hh in zip(pts[near], hgt[near]):
                     dd = math.hypot(poly.distance(Point(p @ e1, p @ e2)), hh) - cap.radius
                     assert dd >= clear - 2e-3, (s.index, cap.link, wid, dd)
+        # the swinging module's body (a cylinder on its cup) clears every frame all along
+        mod = getattr(ROBOT.modules, s.swing_module)
+        Tm = F[:, 5] if s.swing_module == "B" else F[:, 0]
+        for T in Tm[::4]:
+            _assert_clear(_cylinder_surface(T, mod.footprint_radius, mod.height, spacing=0.008), facade_map, clear,
+                          f"step {s.index} module {s.swing_module}", spacing=0.008)
     assert worst > 0
 
 
@@ -225,7 +298,7 @@ def test_world_point_start_snaps_to_nearest_wall(facade_map, planned):
 
 @pytest.mark.parametrize("goal, pattern", [
     ("12:0.4,3.1", r"^goal 12:0\.4,3\.1 is on no wall: \(0\.4, 3\.1\) lies outside wall 12 "),
-    ("12:0.12,0.75", r"^goal 12:0\.12,0\.75 lies under frame (\d+)$"),
+    ("12:0.1,0.75", r"^goal 12:0\.1,0\.75 lies under frame (\d+)$"),
     ("3:0.3,0.95", r"^goal 3:0\.3,0\.95 covers marker 1$"),
     ("12:0.6,0.02", r"^goal 12:0\.6,0\.02 is too close to the wall's edge"),
     ("1,2,3", r"^goal 1,2,3 is on no wall: the nearest, wall \d+, is [\d.]+ m away$"),
@@ -240,14 +313,17 @@ def test_bad_goals_are_named(map_file, facade_map, tmp_path, goal, pattern):
     assert line.startswith("bimclimb: error: ") and "Traceback" not in r.output
     m = re.match(pattern, line[len("bimclimb: error: "):])
     assert m, line
-    if "frame" in pattern:  # the named frame really is under the module's footprint
-        fr = facade_map.frames[int(m.group(1))]
-        w = facade_map.walls[12]
+    if "frame" in pattern:  # the named frame really comes within the clearance of the module's body
         from bimclimb.plan.walls import WallIndex
 
-        p = WallIndex(facade_map, ROBOT).walls[12].to_world(np.array([0.12, 0.75]))
-        d = _seg_seg_brute(p, p + np.asarray(w.normal) * ROBOT.modules.A.height, np.array(fr.p0), np.array(fr.p1))
-        assert d < ROBOT.modules.A.footprint_radius + fr.radius + ROBOT.planning.clearance
+        fr = facade_map.frames[int(m.group(1))]
+        T = WallIndex(facade_map, ROBOT).walls[12].foothold(np.array([0.1, 0.75]))
+        mod = ROBOT.modules.A
+        body = _cylinder_surface(T, mod.footprint_radius, mod.height)
+        from scipy.spatial import cKDTree
+
+        S = _hull_samples(fr.hull.vertices, fr.hull.faces, body.min(0) - 0.05, body.max(0) + 0.05)
+        assert cKDTree(S).query(body)[0].min() < ROBOT.planning.clearance
 
 
 def test_no_path_names_the_walls_and_partial_plans_to_the_frontier(map_file, tmp_path):
@@ -268,7 +344,7 @@ def test_no_path_names_the_walls_and_partial_plans_to_the_frontier(map_file, tmp
 
 def test_planner_error_is_a_plan_error(facade_map):
     with pytest.raises(PlanError):
-        bimclimb.plan(facade_map, START, "12:0.12,0.75")
+        bimclimb.plan(facade_map, START, "12:0.1,0.75")
 
 
 def test_view_shows_footholds_swings_and_robot(planned, facade_map):
@@ -317,17 +393,51 @@ def test_nearest_feasible_foothold_to_a_point(facade_map):
 
     index = WallIndex(facade_map, ROBOT)
     g = index.walls[12]
-    p = g.to_world(np.array([0.12, 0.75]))           # under the mullion at the wall's left edge
+    p = g.to_world(np.array([0.1, 0.75]))            # under the mullion at the wall's left edge
+    assert index.check_footholds(12, np.array([[0.1, 0.75]]))[0][0] <= 0
     uv, slack = index.nearest_feasible(12, p, spacing=0.005)
     assert slack > 0 and index.check_footholds(12, uv[None])[0][0] > 0
     # brute force: no valid cup position on a fine random sample is closer by more than the grid
     rng = np.random.default_rng(5)
-    samples = np.array([0.12, 0.75]) + rng.uniform(-0.4, 0.4, (4000, 2))
+    samples = np.array([0.1, 0.75]) + rng.uniform(-0.4, 0.4, (4000, 2))
     ok = index.check_footholds(12, samples)[0] > 0
-    best = np.linalg.norm(samples[ok] - [0.12, 0.75], axis=1).min()
-    assert np.linalg.norm(uv - [0.12, 0.75]) <= best + 0.005
-    # and it is clear of the frame that made the point invalid: module body vs the frame's axis
-    T = g.foothold(uv)
-    worst = min(_seg_seg_brute(T[:3, 3], T[:3, 3] + T[:3, 2] * ROBOT.modules.A.height, np.array(f.p0), np.array(f.p1))
-                - f.radius for f in facade_map.frames)
-    assert worst >= ROBOT.modules.A.footprint_radius + ROBOT.planning.clearance - 1e-3
+    best = np.linalg.norm(samples[ok] - [0.1, 0.75], axis=1).min()
+    assert np.linalg.norm(uv - [0.1, 0.75]) <= best + 0.005
+    # and its module body keeps the clearance from every frame: dense samples of their hulls
+    mod = ROBOT.modules.A
+    worst = _assert_clear(_cylinder_surface(g.foothold(uv), mod.footprint_radius, mod.height), facade_map,
+                          ROBOT.planning.clearance, "nearest foothold")
+    assert worst < ROBOT.planning.clearance + 0.01     # and it is the nearest: right against the frame
+
+
+def test_hulls_let_the_cup_stand_where_the_cylinder_would_not(facade_map):
+    # 0.13 m right of the mullion at wall 12's left edge: the mullion's enveloping cylinder
+    # (radius 79 mm about its axis) reaches under the module, its hull (25 mm either side) does
+    # not; a map without hulls (1.0) falls back to the cylinder and refuses the same point
+    from bimclimb.plan.walls import WallIndex
+
+    uv = np.array([[0.13, 0.75]])
+    with_hulls = WallIndex(facade_map, ROBOT).check_footholds(12, uv)[0][0]
+    bare = facade_map.model_copy(update={"frames": [f.model_copy(update={"hull": None}) for f in facade_map.frames]})
+    without = WallIndex(bare, ROBOT).check_footholds(12, uv)
+    assert with_hulls > 0
+    assert without[0][0] <= 0 and without[1][0].startswith("lies under frame")
+
+
+def test_long_strides_on_open_glass():
+    # one 5 x 2 m pane with nothing on it: a 3.9 m walk takes ceil(3.9 / 0.7925) = 5 steps
+    # through the farthest-foothold rays (the longest step whose pre-suction point is in reach,
+    # less 5 mm off the singular stretch); the 7.5 cm grid alone tops out at 0.75 m, 6 steps
+    from bimclimb.climbmap import ClimbingMap
+
+    glass = {"id": 0, "guid": "pane", "ifc_class": "IfcPlate", "polygon": [[0, 0, 0], [5, 0, 0], [5, 0, 2], [0, 0, 2]],
+             "normal": [0, -1, 0], "area": 10.0, "side": "exterior"}
+    m = ClimbingMap.model_validate({"source": {"file": "pane.ifc", "sha256": "0" * 64, "schema": "IFC4",
+                                               "length_unit_scale": 1.0}, "walls": [glass], "markers": [], "frames": []})
+    k = ROBOT.kinematics
+    longest = math.sqrt((k.l_2 + k.l_3) ** 2 - (k.d_b + ROBOT.planning.pre_suction_offset - k.d_a) ** 2) - 0.005
+    plan = bimclimb.plan(m, "0:0.3,1.0", "0:4.2,1.0", ROBOT)
+    X = np.array([np.array(f.T_world_foothold)[:3, 3] for f in plan.footholds])
+    steps = np.linalg.norm(np.diff(X, axis=0), axis=1)
+    assert plan.report.steps == math.ceil(3.9 / longest) == 5
+    assert steps.max() <= longest + 1e-6 and steps[:-1].min() >= longest - 0.02

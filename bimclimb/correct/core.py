@@ -207,7 +207,7 @@ class Corrector:
         return steps[k]
 
     def obstacles_near(self, T_world_base):
-        """Frames (capsules, hulls) and wall triangles within the robot's reach of the base."""
+        """Frames (positions in the map) and wall triangles within the robot's reach of the base."""
         from ..robot.collision import fan_triangles
 
         k = self.robot.kinematics
@@ -218,12 +218,7 @@ class Corrector:
         tris = [fan_triangles(self.index.walls[int(w)].poly3) for w in wi]
         tri = tuple(np.vstack([t[i] for t in tris]) if tris else np.zeros((0, 3)) for i in range(3))
         tri_wall = np.concatenate([[int(w)] * len(t[0]) for w, t in zip(wi, tris)]) if tris else np.zeros(0, int)
-        hulls = {}
-        for j in fi:
-            hull = getattr(self.map.frames[int(j)], "hull", None)
-            if hull is not None and len(getattr(hull, "faces", [])) >= 4:
-                hulls[int(j)] = (np.asarray(hull.vertices, float), np.asarray(hull.faces, int))
-        return fi, tri, tri_wall, hulls
+        return fi, (*tri, tri_wall)
 
     def solve(self, T_world_base, T_world_target, base_module: str, q_hint=None):
         """(q, aligned target, tilt rad, reason) — IK from the base to the target turned into
@@ -243,49 +238,18 @@ class Corrector:
 
     def collides(self, T_world_base, Q, base_module: str, obstacles):
         """None when every configuration of ``Q`` (n, 5) keeps the clearance, else a
-        description of the first contact: trunk capsules against frames (hull when the map
-        has one) and walls, the swinging module against frames (the same tests as
-        :func:`bimclimb.robot.collision.check_configuration`, batched)."""
-        from ..robot.collision import capsule_hull, segment_segment, segment_triangle
+        description of the first contact (:func:`bimclimb.robot.collision.robot_contact`:
+        trunk capsules against frames -- their hull when the map has one -- and walls, the
+        swinging module against frames)."""
+        from ..robot.collision import robot_contact
         from ..robot.kinematics import link_frames_batch
 
-        fi, (A, B, C), tri_wall, hulls = obstacles
-        Q = np.atleast_2d(Q)
-        F = np.asarray(T_world_base)[None, None] @ link_frames_batch(self.robot, Q, base_module)
-        P0, P1, Rr, names = [], [], [], []
-        for cap in self.robot.capsules:
-            T = F[:, cap.link]
-            P0.append(T[:, :3, :3] @ np.asarray(cap.p0) + T[:, :3, 3])
-            P1.append(T[:, :3, :3] @ np.asarray(cap.p1) + T[:, :3, 3])
-            Rr.append(np.full(len(Q), cap.radius))
-            names += [f"link {cap.link}"] * len(Q)
-        P0, P1, Rr = np.vstack(P0), np.vstack(P1), np.concatenate(Rr)
-        clear = self.robot.planning.clearance
-        idx = self.index
-        if len(fi):
-            d = segment_segment(P0[:, None], P1[:, None], idx.fp0[fi][None], idx.fp1[fi][None]) - Rr[:, None] - idx.fr[fi][None]
-            for i, jj in zip(*np.nonzero(d < clear)):
-                hull = hulls.get(int(fi[jj]))
-                if hull is not None:
-                    d[i, jj] = capsule_hull(P0[i], P1[i], Rr[i], *hull)
-            i, jj = np.unravel_index(np.argmin(d), d.shape)
-            if d[i, jj] < clear:
-                return f"{names[i]} meets frame {int(idx.frame_ids[fi[jj]])}"
-            swing = "B" if base_module == "A" else "A"
-            mod = getattr(self.robot.modules, swing)
-            Tm = F[:, 5] if swing == "B" else F[:, 0]
-            M0 = Tm[:, :3, 3]
-            M1 = M0 + Tm[:, :3, 2] * mod.height
-            dm = segment_segment(M0[:, None], M1[:, None], idx.fp0[fi][None], idx.fp1[fi][None]) - mod.footprint_radius - idx.fr[fi][None]
-            i, jj = np.unravel_index(np.argmin(dm), dm.shape)
-            if dm[i, jj] < clear:
-                return f"module {swing} meets frame {int(idx.frame_ids[fi[jj]])}"
-        if len(A):
-            d = segment_triangle(P0[:, None], P1[:, None], A[None], B[None], C[None]) - Rr[:, None]
-            i, jj = np.unravel_index(np.argmin(d), d.shape)
-            if d[i, jj] < clear:
-                return f"{names[i]} meets wall {int(tri_wall[jj])}"
-        return None
+        fi, walls = obstacles
+        F = np.asarray(T_world_base)[None, None] @ link_frames_batch(self.robot, np.atleast_2d(Q), base_module)
+        swing = "B" if base_module == "A" else "A"
+        _, contact = robot_contact(self.robot, F, self.index.shapes, fi, self.robot.planning.clearance,
+                                   modules=(swing,), walls=walls)
+        return None if contact is None else f"{contact.link} meets {contact.what}"
 
     def feasible(self, T_world_base, T_world_target, base_module: str, obstacles, q_hint=None):
         """(q, q_pre, T_pre, tilt) when the target passes IK and collision (at the foothold and

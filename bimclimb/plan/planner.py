@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import PlanError
-from ..robot.collision import fan_triangles, segment_segment, segment_triangle
+from ..robot.collision import fan_triangles, robot_contact, segment_segment
 from ..robot.kinematics import ik, link_frames, link_frames_batch
 from ..robot.model import RobotModel, load_robot
 from .format import Foothold, Plan, PlanReport, Step
@@ -190,7 +190,11 @@ class Planner:
         return float(d.min())
 
     # ---- neighbours ------------------------------------------------------------------
-    def neighbours(self, node: _Node, allowed: set[int], extra: dict[int, list[_Node]]):
+    def neighbours(self, node: _Node, allowed: set[int], extra: dict[int, list[_Node]], goal=None):
+        """Footholds one step from ``node``: per wall within reach, (wall, uv, world, clearance)
+        of the grid candidates, the ``extra`` nodes (the goal) and, on the node's own plane, the
+        farthest valid foothold along rays fanned about the direction to ``goal`` (a world
+        point), so that long strides are not cut short by the grid's spacing."""
         idx = self.index
         k = self.robot.kinematics
         p = node.T[:3, 3]
@@ -198,18 +202,20 @@ class Planner:
         J2 = p + k.d_a * n
         lo, hi = abs(k.l_2 - k.l_3), k.l_2 + k.l_3
         out = []
-        for w2 in idx.walls_near(p, self.reach):
-            w2 = int(w2)
-            if (allowed is not None and w2 not in allowed) or (w2 != node.wall and not self._joinable_cached(node.wall, w2)):
-                continue
+        near = [int(w2) for w2 in idx.walls_near(p, self.reach)
+                if (allowed is None or int(w2) in allowed)
+                and (int(w2) == node.wall or self._joinable_cached(node.wall, int(w2)))]
+        far = self._far_candidates(p, n, [w2 for w2 in near if self._coplanar(w2, p, n)], goal)
+        for w2 in near:
             g = idx.walls[w2]
             dot = float(n @ g.n)
             if abs(dot) > 1 - 1e-6:
                 uv, X, cl = idx.candidates(w2, self.spacing)
-                if w2 in extra:
-                    uv = np.vstack([uv] + [e.uv[None] for e in extra[w2]])
-                    X = np.vstack([X] + [e.T[:3, 3][None] for e in extra[w2]])
-                    cl = np.concatenate([cl, [e.clearance for e in extra[w2]]])
+                more = [(e.uv, e.T[:3, 3], e.clearance) for e in extra.get(w2, [])] + far.get(w2, [])
+                if more:
+                    uv = np.vstack([uv] + [np.asarray(m[0], float)[None] for m in more])
+                    X = np.vstack([X] + [np.asarray(m[1], float)[None] for m in more])
+                    cl = np.concatenate([cl, [m[2] for m in more]])
             else:
                 uv, X, cl = self._line_candidates(p, n, w2)
             if len(uv) == 0:
@@ -220,6 +226,59 @@ class Planner:
             sel = np.nonzero(ok)[0]
             if len(sel):
                 out.append((w2, uv[sel], X[sel], cl[sel]))
+        return out
+
+    def _coplanar(self, w2: int, p, n) -> bool:
+        g = self.index.walls[w2]
+        return float(n @ g.n) > 1 - 1e-6 and abs(float((g.origin - p) @ n)) < 1e-6
+
+    FAN_DEG = (0.0, -8.0, 8.0, -20.0, 20.0, -40.0, 40.0)
+
+    def _far_candidates(self, p, n, walls: list[int], goal) -> dict[int, list]:
+        """wall -> [(uv, world, clearance)]: on each ray from ``p`` in the plane, fanned about
+        the direction to ``goal``, the farthest valid foothold (1 cm apart, out to the longest
+        step whose pre-suction point is still in reach) and the wall it lies on."""
+        if goal is None or not walls:
+            return {}
+        k = self.robot.kinematics
+        h = self.robot.planning.pre_suction_offset
+        reach = k.l_2 + k.l_3
+        rmax = math.sqrt(max(reach**2 - (k.d_b + h - k.d_a) ** 2, 0.0)) - 0.005  # off the singular stretch
+        to_goal = np.asarray(goal, float) - p
+        to_goal -= (to_goal @ n) * n
+        dist = float(np.linalg.norm(to_goal))
+        if dist < 1e-9 or rmax <= 0:
+            return {}
+        rmax = min(rmax, dist)
+        e1 = to_goal / dist
+        e2 = np.cross(n, e1)
+        a = np.radians(self.FAN_DEG)
+        D = np.cos(a)[:, None] * e1 + np.sin(a)[:, None] * e2                # (A, 3)
+        radii = rmax - 0.01 * np.arange(int(0.4 * rmax / 0.01) + 1)          # farthest first
+        pts = p + radii[None, :, None] * D[:, None, :]                       # (A, R, 3)
+        flat = pts.reshape(-1, 3)
+        best = np.full(len(flat), -1)
+        slack_all = np.zeros(len(flat))
+        mod = self.robot.modules.A
+        idx = self.index
+        for w2 in walls:
+            g = idx.walls[w2]
+            uv = g.to_uv(flat)
+            inside = np.nonzero((g.edge_distance(uv) > mod.cup_radius) & (best < 0))[0]
+            if not len(inside):
+                continue
+            slack, _ = idx.check_footholds(w2, uv[inside])
+            good = inside[slack > 0]
+            best[good] = w2
+            slack_all[good] = slack[slack > 0]
+        out: dict[int, list] = {}
+        B = best.reshape(len(a), len(radii))
+        for i in range(len(a)):
+            j = np.nonzero(B[i] >= 0)[0]
+            if len(j):
+                f = i * len(radii) + j[0]
+                w2 = int(best[f])
+                out.setdefault(w2, []).append((idx.walls[w2].to_uv(flat[f]), flat[f], float(slack_all[f])))
         return out
 
     def _joinable_cached(self, a, b):
@@ -275,9 +334,11 @@ class Planner:
         T_pre[:3, 3] += h * T_to[:3, 2]
         sol_t = solve(T_to)
         if not len(sol_t):
+            self.fail_why["unreachable-target"] += 1
             return None
         sol_p = solve(T_pre)
         if not len(sol_p):
+            self.fail_why["unreachable-pre-suction"] += 1
             return None
         lift = None
         if T_from is not None:
@@ -285,6 +346,7 @@ class Planner:
             T_lift[:3, 3] += h * T_from[:3, 2]
             sol_l = solve(T_lift)
             if not len(sol_l):
+                self.fail_why["unreachable-lift-off"] += 1
                 return None
             lift = sol_l[np.argmin(np.abs(sol_l - q_start).sum(1))]
         same_plane = all(float(T_base[:3, 2] @ T[:3, 2]) > 1 - 1e-9
@@ -305,6 +367,7 @@ class Planner:
                     T_up[:3, 3] += (rise + extra) * T0[:3, 2]
                     ups.append(solve(T_up))
                 if not len(ups[0]) or not len(ups[1]):
+                    self.fail_why["unreachable-arch"] += 1
                     return None
             # branches: pre-suction solutions, elbow farthest from the base wall first, each with
             # its nearest target solution
@@ -325,21 +388,26 @@ class Planner:
         return None
 
     def _arch_height(self, T_from, T_to, fi) -> float:
-        """How high above the target plane the swinging cup must pass midway so that its
-        module clears the frames the straight swing would cross."""
+        """How high above the target plane the swinging cup must pass so that its module (a
+        cylinder standing on the cup) clears the frames the straight swing would cross: the
+        highest point of each (of its hull where the map has one) plus the clearance and 2 cm."""
         if not len(fi):
             return 0.0
-        idx = self.index
+        shapes = self.index.shapes
         mod = self.robot.modules.A
         n = T_to[:3, 2]
         a, b = T_from[:3, 3], T_to[:3, 3]
-        d = segment_segment(a[None], b[None], idx.fp0[fi], idx.fp1[fi])
-        crossed = d < mod.footprint_radius + idx.fr[fi] + self.robot.planning.clearance
-        if not crossed.any():
+        clear = self.robot.planning.clearance
+        d = shapes.capsule_slack(a[None], b[None], 0.0, fi, below=mod.footprint_radius + clear)[0]
+        crossed = fi[d < mod.footprint_radius + clear]
+        if not len(crossed):
             return 0.0
-        j = fi[crossed]
-        top = np.maximum((idx.fp0[j] - b) @ n, (idx.fp1[j] - b) @ n) + idx.fr[j]
-        return float(top.max()) + mod.footprint_radius + self.robot.planning.clearance + 0.02
+        tops = []
+        for j in crossed:
+            hull = shapes.hulls.get(int(j))
+            tops.append(float(((hull[0] - b) @ n).max()) if hull is not None else
+                        max(float((shapes.p0[j] - b) @ n), float((shapes.p1[j] - b) @ n)) + float(shapes.r[j]))
+        return max(tops) + clear + 0.02
 
     def _swing_point(self, T_base, base_module, q):
         F = link_frames(self.robot, q, base_module)
@@ -360,78 +428,27 @@ class Planner:
                     and abs(float((idx.walls[w].poly3[0] - o0) @ n0)) < 1e-6]
         wi = [w for w in wi if w not in set(coplanar)]
         tris = [fan_triangles(idx.walls[w].poly3) for w in wi]
-        if tris:
-            A = np.vstack([t[0] for t in tris])
-            B = np.vstack([t[1] for t in tris])
-            C = np.vstack([t[2] for t in tris])
-        else:
-            A = B = C = np.zeros((0, 3))
-        hulls = {}
-        for j in fi:
-            hull = getattr(self.map.frames[int(j)], "hull", None)
-            if hull is not None and len(getattr(hull, "faces", [])) >= 4:
-                hulls[int(j)] = (np.asarray(hull.vertices, float), np.asarray(hull.faces, int))
-        return fi, (A, B, C), hulls, (n0, o0, bool(coplanar))
+        walls = (*(np.vstack([t[i] for t in tris]) if tris else np.zeros((0, 3)) for i in range(3)),
+                 np.concatenate([[int(w)] * len(t[0]) for w, t in zip(wi, tris)]) if tris else np.zeros(0, int))
+        return fi, walls, ((n0, o0) if coplanar else None)
 
     def _path_clear(self, T_base, base_module, ways, obstacles) -> float | None:
-        """Sample the joint path; None if any sample is closer than the clearance."""
-        from ..robot.collision import capsule_hull
-
-        fi, (A, B, C), hulls, (n0, o0, has_plane) = obstacles
-        idx = self.index
+        """Sample the joint path through ``ways``; its smallest clearance, or None if any
+        sample comes closer than the robot's clearance (the reason counted in ``fail_why``)."""
+        fi, walls, plane = obstacles
         qs = []
         for qa, qb in zip(ways[:-1], ways[1:]):
             n = max(2, int(math.ceil(np.abs(qb - qa).max() * 0.8 / self.sample_step)) + 1)
             t = np.linspace(0, 1, n)[:-1]
             qs.append(qa + t[:, None] * (qb - qa))
         qs.append(np.asarray(ways[-1])[None])
-        Q = np.vstack(qs)
+        F = T_base[None, None] @ link_frames_batch(self.robot, np.vstack(qs), base_module)   # (s, 6, 4, 4)
         swing = "B" if base_module == "A" else "A"
-        mod = getattr(self.robot.modules, swing)
-        F = T_base[None, None] @ link_frames_batch(self.robot, Q, base_module)   # (s, 6, 4, 4)
-        P0, P1, Rr = [], [], []
-        for c in self.robot.capsules:
-            T = F[:, c.link]
-            P0.append(T[:, :3, :3] @ np.asarray(c.p0) + T[:, :3, 3])
-            P1.append(T[:, :3, :3] @ np.asarray(c.p1) + T[:, :3, 3])
-            Rr.append(np.full(len(Q), c.radius))
-        P0, P1, Rr = np.vstack(P0), np.vstack(P1), np.concatenate(Rr)
-        Tm = F[:, 5] if swing == "B" else F[:, 0]
-        M0 = Tm[:, :3, 3]
-        M1 = M0 + Tm[:, :3, 2] * mod.height
-        clear = self.robot.planning.clearance
-        best = math.inf
-        if len(fi):
-            d = segment_segment(P0[:, None], P1[:, None], idx.fp0[fi][None], idx.fp1[fi][None])
-            d = d - Rr[:, None] - idx.fr[fi][None]
-            for jj, j in enumerate(fi):
-                hull = hulls.get(int(j))
-                if hull is None:
-                    continue
-                for i in np.nonzero(d[:, jj] < clear)[0]:
-                    d[i, jj] = capsule_hull(P0[i], P1[i], Rr[i], *hull)
-            best = min(best, float(d.min()))
-            if best < clear:
-                self.fail_why["trunk-frame"] += 1
-                return None
-            dm = segment_segment(M0[:, None], M1[:, None], idx.fp0[fi][None], idx.fp1[fi][None])
-            dm = dm - mod.footprint_radius - idx.fr[fi][None]
-            best = min(best, float(dm.min()))
-            if best < clear:
-                self.fail_why["module-frame"] += 1
-                return None
-        if has_plane:
-            d = np.minimum((P0 - o0) @ n0, (P1 - o0) @ n0) - Rr
-            best = min(best, float(d.min()))
-            if best < clear:
-                self.fail_why["trunk-wall"] += 1
-                return None
-        if len(A):
-            d = segment_triangle(P0[:, None], P1[:, None], A[None], B[None], C[None]).min(axis=1) - Rr
-            best = min(best, float(d.min()))
-            if best < clear:
-                self.fail_why["trunk-wall"] += 1
-                return None
+        best, contact = robot_contact(self.robot, F, self.index.shapes, fi, self.robot.planning.clearance,
+                                      modules=(swing,), walls=walls, plane=plane)
+        if contact is not None:
+            self.fail_why[contact.kind] += 1
+            return None
         return best
 
     # ---- search ----------------------------------------------------------------------
@@ -526,7 +543,7 @@ class Planner:
             if expanded > self.max_expansions:
                 break
             gpos = g.T[:3, 3]
-            for w2, uvs, Xs, cls in self.neighbours(node, allowed, extra):
+            for w2, uvs, Xs, cls in self.neighbours(node, allowed, extra, gpos):
                 hs = np.linalg.norm(Xs - gpos, axis=1) / self.stride
                 costs = 1.0 + 0.01 * np.maximum(0.0, 0.1 - np.minimum(cls, 0.1)) / 0.1
                 for i in range(len(uvs)):

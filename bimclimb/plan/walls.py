@@ -10,9 +10,10 @@ In-plane coordinates ``u, v`` of a wall (metres), as seen from its climbing side
   left-most vertex and 0.75 m above its lowest one.
 
 A foothold is valid when the whole cup is on the glass at least ``edge_margin`` inside the
-wall's edges, the module's footprint covers no marker, and the module's body (a capsule of
-the footprint radius, up the normal by the module height) keeps ``clearance`` from every
-frame's capsule.  Numpy only.
+wall's edges, the module's footprint covers no marker, and the module's body (a cylinder of
+the footprint radius standing the module height on the cup) keeps ``clearance`` from every
+frame: from its convex hull where the map has one (map 1.1), else from its enveloping
+cylinder (:class:`bimclimb.robot.collision.FrameShapes`).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import PlanError
-from ..robot.collision import segment_segment
+from ..robot.collision import FrameShapes, hull_slab_outline, segment_segment
 
 
 @dataclass
@@ -85,7 +86,10 @@ def wall_axes(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _point_polygon2(p: np.ndarray, poly: np.ndarray) -> np.ndarray:
-    """Distance from points (m, 2) to a convex CCW polygon (k, 2); 0 inside."""
+    """Distance from points (m, 2) to a convex polygon (k, 2), either orientation, or to a
+    segment (k = 2) or a point (k = 1); 0 inside."""
+    if len(poly) == 1:
+        return np.linalg.norm(p - poly[0], axis=1)
     a = poly
     b = np.roll(poly, -1, axis=0)
     e = b - a
@@ -127,6 +131,11 @@ class WallIndex:
         self.fp0 = np.array([f.p0 for f in F], float).reshape(-1, 3)
         self.fp1 = np.array([f.p1 for f in F], float).reshape(-1, 3)
         self.fr = np.array([f.radius for f in F], float)
+        # the frames as collision shapes: a check their enveloping cylinders fail is decided by
+        # their convex hulls where the map has them (map 1.1) -- far tighter for a flat section:
+        # a 50 x 150 mm mullion's cylinder reaches 79 mm from its axis, its hull 25 mm across
+        # the glass -- and the module's body is a cylinder standing on its cup
+        self.shapes = FrameShapes.from_frames(F)
         self.wall_centres = np.array([g.centre for g in self.walls]).reshape(-1, 3)
         self.wall_radii = np.array([g.radius for g in self.walls])
         self.wall_normals = np.array([g.n for g in self.walls]).reshape(-1, 3)
@@ -138,6 +147,7 @@ class WallIndex:
         self.max_wall_radius = float(self.wall_radii.max()) if self.walls else 0.0
         self._frames_near_wall: dict[int, np.ndarray] = {}
         self._candidates: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._outlines: dict[int, dict[int, np.ndarray]] = {}
 
     # ---- neighbourhoods ------------------------------------------------------------
     def frames_near(self, centre, radius: float) -> np.ndarray:
@@ -188,10 +198,15 @@ class WallIndex:
             slack = np.minimum(slack, dm)
         fi = self.frames_near_wall(wid)
         if len(fi):
-            P = g.to_world(uv)
-            Q = P + g.n * mod.height
-            d = segment_segment(P[:, None], Q[:, None], self.fp0[fi][None], self.fp1[fi][None])
-            d = d - mod.footprint_radius - self.fr[fi][None] - pl.clearance
+            d = np.empty((len(uv), len(fi)))
+            outlines = self.frame_outlines(wid)
+            loose = [jj for jj, j in enumerate(fi) if int(j) not in outlines]
+            for jj, j in enumerate(fi):
+                if int(j) in outlines:   # the frame's hull within the module's slab, exact
+                    d[:, jj] = _point_polygon2(uv, outlines[int(j)]) - mod.footprint_radius - pl.clearance
+            if loose:                    # no hull: the module's cylinder against the frame's
+                d[:, loose] = self.shapes.module_slack(g.to_world(uv), g.n, mod.footprint_radius, mod.height,
+                                                       fi[loose], below=pl.clearance) - pl.clearance
             j = d.argmin(axis=1)
             dmin = d[np.arange(len(uv)), j]
             worse = (dmin <= 0) & (why == 0)
@@ -204,6 +219,27 @@ class WallIndex:
                            "is too close to the wall's edge (the cup would leave the glass)" if w_ == 1 else
                            f"covers marker {int(k)}" if w_ == 2 else f"lies under frame {int(k)}")
         return slack, reasons
+
+    def frame_outlines(self, wid: int) -> dict[int, np.ndarray]:
+        """Frame position -> the outline, in the wall's (u, v), of the part of its hull a
+        module standing on the wall could meet: between the glass and the module's height,
+        each grown by the clearance (:func:`bimclimb.robot.collision.hull_slab_outline`).
+        A frame without a hull, or with none of it in that slab, has no entry."""
+        got = self._outlines.get(wid)
+        if got is None:
+            g = self.walls[wid]
+            mod = self.robot.modules.A
+            c = self.robot.planning.clearance
+            got = {}
+            for j in self.frames_near_wall(wid):
+                hull = self.shapes.hulls.get(int(j))
+                if hull is None:
+                    continue
+                out = hull_slab_outline(*hull, g.origin, g.n, g.u, g.v, -c, mod.height + c)
+                if out is not None:
+                    got[int(j)] = out
+            self._outlines[wid] = got
+        return got
 
     def candidates(self, wid: int, spacing: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Valid foothold grid on a wall: (uv (m, 2), world (m, 3), clearance (m,))."""

@@ -6,8 +6,8 @@ Kernels (all vectorised; a capsule is a segment p0-p1 swept by a radius):
   Detection* §5.1.9), so capsule-capsule = that minus both radii;
 * :func:`segment_triangle` / :func:`segment_polygon` — a segment against a triangle / a planar
   convex polygon (0 when it pierces it);
-* :func:`segment_hull` — a segment against a convex polyhedron given by vertices and outward
-  triangle faces (0 when any part of it is inside).
+* :func:`segment_hull` / :func:`segments_hull` — one or many segments against a convex
+  polyhedron given by vertices and outward triangle faces (0 when any part of it is inside).
 
 Distances of capsules are ``segment distance - radii``: exact when >= 0; a negative value
 means contact (it is not the penetration depth).
@@ -15,6 +15,7 @@ means contact (it is not the penetration depth).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -125,34 +126,36 @@ def capsule_polygon(p0, p1, radius, polygon) -> float:
 def segment_hull(p0, p1, vertices, faces) -> float:
     """Distance between the segment p0-p1 and the convex hull (vertices (n, 3), faces (m, 3)
     outward counter-clockwise); 0 when any part of the segment is inside."""
+    return float(segments_hull(np.asarray(p0, dtype=float)[None], np.asarray(p1, dtype=float)[None],
+                               vertices, faces)[0])
+
+
+def segments_hull(p0, p1, vertices, faces) -> np.ndarray:
+    """Distances ``(m,)`` between the segments ``p0[i]-p1[i]`` (each ``(m, 3)``) and one convex
+    hull (vertices ``(n, 3)``, outward counter-clockwise triangles ``(k, 3)``); 0 for a segment
+    any part of which is inside."""
     V = np.asarray(vertices, dtype=float)
     F = np.asarray(faces, dtype=int)
+    p0 = np.atleast_2d(np.asarray(p0, dtype=float))
+    p1 = np.atleast_2d(np.asarray(p1, dtype=float))
     a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
     n = np.cross(b - a, c - a)
     n /= np.linalg.norm(n, axis=1, keepdims=True)
-    p0 = np.asarray(p0, dtype=float)
-    p1 = np.asarray(p1, dtype=float)
-    # clip the segment against every half-space n.(x - a) <= 0
-    s0, s1 = 0.0, 1.0
-    h0 = np.einsum("ij,ij->i", p0 - a, n)
-    h1 = np.einsum("ij,ij->i", p1 - a, n)
-    inside = True
-    for u, v in zip(h0, h1):
-        if u > 0 and v > 0:
-            inside = False
-            break
-        if u > 0 or v > 0:
-            t = u / (u - v)
-            if u > 0:
-                s0 = max(s0, t)
-            else:
-                s1 = min(s1, t)
-            if s0 > s1:
-                inside = False
-                break
-    if inside:
-        return 0.0
-    return float(segment_triangle(p0[None], p1[None], a, b, c).min())
+    # clip each segment against every half-space n.(x - a) <= 0: inside if what is left is not empty
+    off = np.einsum("kj,kj->k", a, n)
+    h0 = p0 @ n.T - off            # (m, k)
+    h1 = p1 @ n.T - off
+    out0, out1 = h0 > 0, h1 > 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(out0 != out1, h0 / np.where(out0 != out1, h0 - h1, 1.0), 0.0)
+    s0 = np.where(out0 & ~out1, t, 0.0).max(axis=1)
+    s1 = np.where(out1 & ~out0, t, 1.0).min(axis=1)
+    inside = ~(out0 & out1).any(axis=1) & (s0 <= s1)
+    d = np.zeros(len(p0))
+    todo = ~inside
+    if todo.any():
+        d[todo] = segment_triangle(p0[todo][:, None], p1[todo][:, None], a[None], b[None], c[None]).min(axis=1)
+    return d
 
 
 def capsule_hull(p0, p1, radius, vertices, faces) -> float:
@@ -162,17 +165,183 @@ def capsule_hull(p0, p1, radius, vertices, faces) -> float:
 # --------------------------------------------------------------------------------------
 # the robot against the map
 # --------------------------------------------------------------------------------------
+class FrameShapes:
+    """The map's frames as the collision checks see them, by position ``0..F-1`` in the list
+    they were built from:
+
+    * each frame's enveloping cylinder as a capsule (axis ``p0-p1``, radius ``r``): a cheap,
+      conservative first test in numpy;
+    * its convex hull where the map has one (map 1.1; ``hulls``: position -> (vertices,
+      outward triangles)): the exact enclosure, which decides every pair the capsule fails;
+    * for a suction module's body (a cylinder standing on its cup), the exact distance to the
+      hull (or to the frame's cylinder) by FCL's GJK, built on first use.
+    """
+
+    def __init__(self, ids, p0, p1, r, hulls: dict | None = None):
+        self.ids = np.asarray(ids, dtype=int).reshape(-1)
+        self.p0 = np.asarray(p0, dtype=float).reshape(-1, 3)
+        self.p1 = np.asarray(p1, dtype=float).reshape(-1, 3)
+        self.r = np.asarray(r, dtype=float).reshape(-1)
+        self.hulls = dict(hulls or {})
+        self._fcl: dict = {}
+
+    @classmethod
+    def from_frames(cls, frames) -> "FrameShapes":
+        hulls = {}
+        for j, f in enumerate(frames):
+            hull = getattr(f, "hull", None)
+            if hull is not None and len(getattr(hull, "faces", [])) >= 4:
+                hulls[j] = (np.asarray(hull.vertices, float), np.asarray(hull.faces, int))
+        return cls([f.id for f in frames], [f.p0 for f in frames], [f.p1 for f in frames],
+                   [f.radius for f in frames], hulls)
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+    def name(self, col: int) -> str:
+        return ("hull of frame " if int(col) in self.hulls else "frame ") + str(int(self.ids[int(col)]))
+
+    def capsule_slack(self, P0, P1, R, cols, below: float = 0.0) -> np.ndarray:
+        """``(m, len(cols))``: distance of the capsules ``P0[i]-P1[i]`` (radius ``R``, a number
+        or one per capsule) to the frames ``cols``: to the hull where the frame has one and the
+        capsule of its cylinder comes within ``below``, else to that capsule."""
+        P0 = np.atleast_2d(np.asarray(P0, float))
+        P1 = np.atleast_2d(np.asarray(P1, float))
+        R = np.broadcast_to(np.asarray(R, float), (len(P0),))
+        cols = np.asarray(cols, dtype=int).reshape(-1)
+        d = segment_segment(P0[:, None], P1[:, None], self.p0[cols][None], self.p1[cols][None])
+        d = d - R[:, None] - self.r[cols][None]
+        for jj, j in enumerate(cols):
+            hull = self.hulls.get(int(j))
+            if hull is None:
+                continue
+            rows = np.nonzero(d[:, jj] < below)[0]
+            if len(rows):
+                d[rows, jj] = segments_hull(P0[rows], P1[rows], *hull) - R[rows]
+        return d
+
+    def module_slack(self, C, Z, radius: float, height: float, cols, below: float = 0.0) -> np.ndarray:
+        """``(m, len(cols))``: distance of suction-module bodies -- cylinders of ``radius`` whose
+        base disc is centred on the cup ``C[i]`` and which stand ``height`` along the unit
+        normal ``Z[i]`` -- to the frames ``cols``.  The capsule enclosing the body (``C`` to
+        ``C + height Z``) against the capsule of each frame's cylinder is the quick bound; a pair
+        it puts under ``below`` is measured exactly (FCL: the cylinder against the frame's hull,
+        or against its cylinder where the map has no hull)."""
+        C = np.atleast_2d(np.asarray(C, float))
+        Z = np.broadcast_to(np.asarray(Z, float), C.shape)
+        cols = np.asarray(cols, dtype=int).reshape(-1)
+        d = segment_segment(C[:, None], (C + Z * height)[:, None], self.p0[cols][None], self.p1[cols][None])
+        d = d - radius - self.r[cols][None]
+        rows, jjs = np.nonzero(d < below)
+        if len(rows):
+            import fcl
+
+            body = fcl.CollisionObject(fcl.Cylinder(float(radius), float(height)), fcl.Transform())
+            request = fcl.DistanceRequest()
+            bases: dict = {}
+            for i, jj in zip(rows, jjs):
+                z = Z[i]
+                key = (z[0], z[1], z[2])
+                R = bases.get(key)
+                if R is None:
+                    R = bases[key] = _basis(z)
+                body.setTransform(fcl.Transform(R, C[i] + z * (height / 2)))
+                d[i, jj] = fcl.distance(body, self._fcl_object(int(cols[jj])), request, fcl.DistanceResult())
+        return d
+
+    def _fcl_object(self, j: int):
+        got = self._fcl.get(j)
+        if got is None:
+            import fcl
+
+            hull = self.hulls.get(j)
+            if hull is not None:
+                V, F = hull
+                faces = np.hstack([np.full((len(F), 1), 3), F]).ravel()
+                got = fcl.CollisionObject(fcl.Convex(V, len(F), faces), fcl.Transform())
+            else:
+                axis = self.p1[j] - self.p0[j]
+                L = float(np.linalg.norm(axis))
+                if L < 1e-12:
+                    got = fcl.CollisionObject(fcl.Sphere(float(self.r[j])), fcl.Transform(self.p0[j]))
+                else:
+                    got = fcl.CollisionObject(fcl.Cylinder(float(self.r[j]), L),
+                                              fcl.Transform(_basis(axis / L), (self.p0[j] + self.p1[j]) / 2))
+            self._fcl[j] = got
+        return got
+
+
+def _basis(z) -> np.ndarray:
+    """A rotation whose third column is the unit vector ``z``."""
+    z0, z1, z2 = (float(c) for c in z)
+    a = (1.0, 0.0, 0.0) if abs(z0) < 0.9 else (0.0, 1.0, 0.0)
+    x = (a[1] * z2 - a[2] * z1, a[2] * z0 - a[0] * z2, a[0] * z1 - a[1] * z0)
+    k = math.sqrt(x[0] ** 2 + x[1] ** 2 + x[2] ** 2)
+    x = (x[0] / k, x[1] / k, x[2] / k)
+    y = (z1 * x[2] - z2 * x[1], z2 * x[0] - z0 * x[2], z0 * x[1] - z1 * x[0])
+    return np.array([[x[0], y[0], z0], [x[1], y[1], z1], [x[2], y[2], z2]])
+
+
+def hull_edges(faces) -> np.ndarray:
+    """The distinct edges ``(e, 2)`` of triangles ``faces`` (k, 3), each once."""
+    F = np.asarray(faces, int)
+    key = F.tobytes()
+    got = _EDGES.get(key)
+    if got is None:
+        got = np.unique(np.sort(np.vstack([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1), axis=0)
+        if len(_EDGES) > 4096:
+            _EDGES.clear()
+        _EDGES[key] = got
+    return got
+
+
+_EDGES: dict = {}
+
+
+def hull_slab_outline(vertices, faces, origin, n, u, v, lo: float, hi: float) -> np.ndarray | None:
+    """The part of a convex hull between the planes ``lo <= (x - origin).n <= hi``, projected
+    on them: its outline in ``(u, v)`` coordinates about ``origin``, a convex polygon (or a
+    segment, or a point) ``(k, 2)``; None when no part of the hull lies there.
+
+    A suction module standing on a wall occupies such a slab (heights 0 to its own height
+    above the glass, grown by the clearance): it keeps ``c`` from the hull when its disc keeps
+    ``radius + c`` from this outline -- the exact test of a foothold against a frame, for every
+    foothold of the wall at once."""
+    V = np.asarray(vertices, float)
+    F = np.asarray(faces, int)
+    h = (V - origin) @ n
+    pts = [V[(h >= lo) & (h <= hi)]]
+    E = hull_edges(F)
+    ha, hb = h[E[:, 0]], h[E[:, 1]]
+    for level in (lo, hi):
+        cut = (ha - level) * (hb - level) < 0
+        if cut.any():
+            t = (level - ha[cut]) / (hb[cut] - ha[cut])
+            pts.append(V[E[cut, 0]] + t[:, None] * (V[E[cut, 1]] - V[E[cut, 0]]))
+    P = np.vstack(pts)
+    if not len(P):
+        return None
+    uv = np.stack([(P - origin) @ u, (P - origin) @ v], axis=1)
+    try:
+        from scipy.spatial import ConvexHull, QhullError
+
+        return uv[ConvexHull(uv).vertices]
+    except (QhullError, ValueError):   # flat: the outline is a segment (its two extreme points) or a point
+        c = uv.mean(axis=0)
+        dirn = uv - c
+        if np.abs(dirn).max() < 1e-12:
+            return uv[:1]
+        w, vec = np.linalg.eigh(dirn.T @ dirn)
+        s = dirn @ vec[:, -1]
+        return uv[[int(np.argmin(s)), int(np.argmax(s))]]
+
+
 @dataclass(frozen=True)
 class Obstacles:
-    """The map's obstacles near the robot, as arrays: frame capsules (their enveloping
-    cylinders' axes and radii — a capsule encloses the cylinder), optional convex hulls, and
-    wall polygons."""
+    """The map's obstacles near the robot: its frames (:class:`FrameShapes`) and wall
+    polygons."""
 
-    frame_ids: np.ndarray          # (F,)
-    frame_p0: np.ndarray           # (F, 3)
-    frame_p1: np.ndarray           # (F, 3)
-    frame_r: np.ndarray            # (F,)
-    hulls: dict                    # frame id -> (vertices (n, 3), faces (m, 3))
+    frames: FrameShapes
     wall_ids: np.ndarray           # (W,)
     wall_polygons: list            # list of (n, 3)
 
@@ -180,38 +349,45 @@ class Obstacles:
     def from_map(climbing_map, frame_ids=None, wall_ids=None) -> "Obstacles":
         frames = climbing_map.frames if frame_ids is None else [climbing_map.frames[i] for i in frame_ids]
         walls = climbing_map.walls if wall_ids is None else [climbing_map.walls[i] for i in wall_ids]
-        hulls = {}
-        for f in frames:
-            hull = getattr(f, "hull", None)
-            if hull is not None and len(getattr(hull, "faces", [])) >= 4:
-                hulls[f.id] = (np.asarray(hull.vertices, float), np.asarray(hull.faces, int))
-        return Obstacles(
-            np.array([f.id for f in frames], dtype=int),
-            np.array([f.p0 for f in frames], dtype=float).reshape(-1, 3),
-            np.array([f.p1 for f in frames], dtype=float).reshape(-1, 3),
-            np.array([f.radius for f in frames], dtype=float),
-            hulls,
-            np.array([w.id for w in walls], dtype=int),
-            [np.asarray(w.polygon, dtype=float) for w in walls],
-        )
+        return Obstacles(FrameShapes.from_frames(frames), np.array([w.id for w in walls], dtype=int),
+                         [np.asarray(w.polygon, dtype=float) for w in walls])
+
+    def wall_triangles(self):
+        """The wall polygons as triangles ``(a, b, c, wall id of each)``."""
+        tris = [fan_triangles(p) for p in self.wall_polygons]
+        if not tris:
+            z = np.zeros((0, 3))
+            return z, z, z, np.zeros(0, int)
+        return (*(np.vstack([t[i] for t in tris]) for i in range(3)),
+                np.concatenate([[int(w)] * len(t[0]) for w, t in zip(self.wall_ids, tris)]))
 
 
 def robot_capsules(robot, frames_world) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """World capsules (p0 (k, 3), p1 (k, 3), radius (k,)) of the trunk for link frames
     ``frames_world`` (six 4x4, from :func:`bimclimb.robot.kinematics.link_frames`)."""
+    P0, P1, R = trunk_capsules(robot, np.asarray(frames_world)[None])
+    return P0, P1, R
+
+
+def trunk_capsules(robot, F) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The trunk's capsules for ``s`` configurations of world link frames ``F`` (s, 6, 4, 4):
+    ``(p0, p1, radius)``, each ``(k s, ...)``, capsule-major (capsule ``c`` of configuration
+    ``i`` is row ``c s + i``)."""
+    F = np.asarray(F, dtype=float)
     P0, P1, R = [], [], []
     for c in robot.capsules:
-        T = frames_world[c.link]
-        P0.append(T[:3, :3] @ c.p0 + T[:3, 3])
-        P1.append(T[:3, :3] @ c.p1 + T[:3, 3])
-        R.append(c.radius)
-    return np.array(P0), np.array(P1), np.array(R)
+        T = F[:, c.link]
+        P0.append(T[:, :3, :3] @ np.asarray(c.p0, float) + T[:, :3, 3])
+        P1.append(T[:, :3, :3] @ np.asarray(c.p1, float) + T[:, :3, 3])
+        R.append(np.full(len(F), c.radius))
+    return np.vstack(P0), np.vstack(P1), np.concatenate(R)
 
 
 def module_capsule(robot, module: str, T_world_module) -> tuple[np.ndarray, np.ndarray, float]:
-    """A capsule enclosing a suction module's body (a disc of footprint radius and module
-    height): axis from the cup centre up the normal, radius the footprint radius; its end
-    cap is allowed below the glass (walls are not checked against the modules)."""
+    """A capsule enclosing a suction module's body (a cylinder of footprint radius and module
+    height standing on the cup): axis from the cup centre up the normal, radius the footprint
+    radius; its end cap is allowed below the glass (walls are not checked against the
+    modules).  The checks use it as a quick bound and decide what it fails on the cylinder."""
     m = getattr(robot.modules, module)
     T = np.asarray(T_world_module)
     z = T[:3, 2]
@@ -224,45 +400,68 @@ class Contact:
     distance: float
     what: str         # "frame 57", "hull of frame 57", "wall 12"
     link: str         # "link 2", "module B"
+    kind: str = ""    # "trunk-frame", "module-frame", "trunk-wall"
+
+
+def robot_contact(robot, F, frames: FrameShapes, cols, clearance: float, modules=("A", "B"),
+                  walls=None, plane=None) -> tuple[float, Contact | None]:
+    """The robot in ``s`` configurations (world link frames ``F`` (s, 6, 4, 4)) against the map:
+    ``(smallest slack, None)`` when every distance keeps ``clearance``, else ``(that distance,
+    the first contact)``, checked in this order:
+
+    * trunk capsules against the frames ``cols`` (hull where the map has one);
+    * the suction ``modules`` named (module A's frame is link frame 0, B's link frame 5)
+      against those frames, as cylinders standing on their cups;
+    * trunk capsules against the climbing side of ``plane`` ``(normal, point)`` (every wall of
+      the base's plane at once) and against wall triangles ``walls`` ``(a, b, c, wall ids)``.
+
+    The modules are not checked against walls: they stand on the glass."""
+    F = np.asarray(F, dtype=float)
+    s = len(F)
+    P0, P1, R = trunk_capsules(robot, F)
+    names = [f"link {c.link}" for c in robot.capsules]
+    cols = np.asarray(cols, dtype=int).reshape(-1)
+    best = math.inf
+    if len(cols):
+        d = frames.capsule_slack(P0, P1, R, cols, below=clearance)
+        i, jj = np.unravel_index(np.argmin(d), d.shape)
+        best = float(d[i, jj])
+        if best < clearance:
+            return best, Contact(best, frames.name(cols[jj]), names[i // s], "trunk-frame")
+        for mod in modules:
+            m = getattr(robot.modules, mod)
+            T = F[:, 0] if mod == "A" else F[:, 5]
+            dm = frames.module_slack(T[:, :3, 3], T[:, :3, 2], m.footprint_radius, m.height, cols, below=clearance)
+            i, jj = np.unravel_index(np.argmin(dm), dm.shape)
+            best = min(best, float(dm[i, jj]))
+            if dm[i, jj] < clearance:
+                return float(dm[i, jj]), Contact(float(dm[i, jj]), frames.name(cols[jj]), f"module {mod}", "module-frame")
+    if plane is not None:
+        n0, o0 = (np.asarray(v, float) for v in plane)
+        d = np.minimum((P0 - o0) @ n0, (P1 - o0) @ n0) - R
+        i = int(np.argmin(d))
+        best = min(best, float(d[i]))
+        if d[i] < clearance:
+            return float(d[i]), Contact(float(d[i]), "the base's wall plane", names[i // s], "trunk-wall")
+    if walls is not None and len(walls[0]):
+        a, b, c, ids = walls
+        d = segment_triangle(P0[:, None], P1[:, None], a[None], b[None], c[None]) - R[:, None]
+        i, jj = np.unravel_index(np.argmin(d), d.shape)
+        best = min(best, float(d[i, jj]))
+        if d[i, jj] < clearance:
+            what = f"wall {int(ids[jj])}" if ids is not None else "a wall"
+            return float(d[i, jj]), Contact(float(d[i, jj]), what, names[i // s], "trunk-wall")
+    return best, None
 
 
 def check_configuration(robot, frames_world, obstacles: Obstacles, clearance: float = 0.0,
                         skip_modules_frames: tuple = ()) -> Contact | None:
-    """The closest contact closer than ``clearance`` (None: collision-free).
-
-    Trunk capsules are checked against frames (their hull when the map has one, else the
-    capsule of the cylinder) and against every wall polygon (the robot stays on the
-    climbing side: no capsule may reach through the glass).  The two suction modules
-    (their enclosing capsules) are checked against frames only: they stand on the glass.
-    """
-    P0, P1, R = robot_capsules(robot, frames_world)
-    names = [f"link {c.link}" for c in robot.capsules]
-    if len(obstacles.frame_ids):
-        # (k, F) capsule-capsule
-        d = segment_segment(P0[:, None], P1[:, None], obstacles.frame_p0[None], obstacles.frame_p1[None])
-        d = d - R[:, None] - obstacles.frame_r[None]
-        for j, fid in enumerate(obstacles.frame_ids):
-            hull = obstacles.hulls.get(int(fid))
-            if hull is not None:
-                for i in range(len(R)):
-                    if d[i, j] < clearance:  # refine with the tighter hull
-                        d[i, j] = capsule_hull(P0[i], P1[i], R[i], *hull)
-        i, j = np.unravel_index(np.argmin(d), d.shape)
-        if d[i, j] < clearance:
-            fid = int(obstacles.frame_ids[j])
-            return Contact(float(d[i, j]), ("hull of frame " if fid in obstacles.hulls else "frame ") + str(fid), names[i])
-        for mod, T in (("A", frames_world[0]), ("B", frames_world[5])):
-            if mod in skip_modules_frames:
-                continue
-            m0, m1, mr = module_capsule(robot, mod, T)
-            dm = segment_segment(m0[None], m1[None], obstacles.frame_p0, obstacles.frame_p1) - mr - obstacles.frame_r
-            j = int(np.argmin(dm))
-            if dm[j] < clearance:
-                return Contact(float(dm[j]), f"frame {int(obstacles.frame_ids[j])}", f"module {mod}")
-    for wid, poly in zip(obstacles.wall_ids, obstacles.wall_polygons):
-        a, b, c = fan_triangles(poly)
-        d = segment_triangle(P0[:, None], P1[:, None], a[None], b[None], c[None]).min(axis=1) - R
-        i = int(np.argmin(d))
-        if d[i] < clearance:
-            return Contact(float(d[i]), f"wall {int(wid)}", names[i])
-    return None
+    """The closest contact closer than ``clearance`` (None: collision-free), by
+    :func:`robot_contact`: trunk capsules against frames (their hull when the map has one)
+    and every wall polygon (the robot stays on the climbing side: no capsule may reach through
+    the glass); the two suction modules (cylinders on their cups) against frames only."""
+    modules = tuple(m for m in ("A", "B") if m not in skip_modules_frames)
+    _, contact = robot_contact(robot, np.asarray(frames_world)[None], obstacles.frames,
+                               np.arange(len(obstacles.frames)), clearance, modules,
+                               walls=obstacles.wall_triangles())
+    return contact

@@ -196,7 +196,8 @@ def _facade_plan(n_elements: int, columns: int | None = None) -> tuple[int, int,
 
 
 def build_facade_with_truth(n_elements: int, schema: str = "IFC4", unit: str = "mm",
-                            columns: int | None = None) -> tuple[ifcopenshell.file, dict]:
+                            columns: int | None = None,
+                            interior_markers: bool = True) -> tuple[ifcopenshell.file, dict]:
     """Like :func:`build_facade` but also returns the analytic truth."""
     k, a, rows, n_markers = _facade_plan(int(n_elements), columns)
     m = Model(f"bench_{n_elements}_{schema.lower()}_{unit}", schema, unit)
@@ -214,7 +215,7 @@ def build_facade_with_truth(n_elements: int, schema: str = "IFC4", unit: str = "
         ids = MarkerIds()
         for j in range(n_markers):
             p = panels[(j * P) // n_markers] if n_markers <= P else panels[j % P]
-            side = p.side or ("interior" if (p.col + p.row) % 3 == 0 else "exterior")
+            side = p.side or ("interior" if interior_markers and (p.col + p.row) % 3 == 0 else "exterior")
             du, dv = SLOTS[p.n_markers]
             dic, mid = ids.take("DICT_5X5_100" if j % 5 == 4 else "DICT_4X4_50")
             m.marker(
@@ -232,8 +233,12 @@ def build_facade_with_truth(n_elements: int, schema: str = "IFC4", unit: str = "
         m.close()
 
 
-def build_facade(n_elements: int, schema: str = "IFC4", unit: str = "mm", columns: int | None = None) -> ifcopenshell.file:
+def build_facade(n_elements: int, schema: str = "IFC4", unit: str = "mm", columns: int | None = None,
+                 interior_markers: bool = True) -> ifcopenshell.file:
     """A façade of n_elements IfcElement instances (curtain walls, panels,
     mullions/transoms, ~1 marker per 2 panels); exact for n_elements >= 12.
-    ``columns``: panels per curtain wall (default up to 20; fewer gives more corners)."""
-    return build_facade_with_truth(n_elements, schema, unit, columns)[0]
+    ``columns``: panels per curtain wall (default up to 20; fewer gives more corners).
+    ``interior_markers``: a marker on every third marked panel goes on its interior face (the
+    compiler must then climb that face: a test of face choice); False puts every marker on the
+    exterior, as on a façade a robot climbs from outside."""
+    return build_facade_with_truth(n_elements, schema, unit, columns, interior_markers)[0]
