@@ -441,3 +441,31 @@ def test_long_strides_on_open_glass():
     steps = np.linalg.norm(np.diff(X, axis=0), axis=1)
     assert plan.report.steps == math.ceil(3.9 / longest) == 5
     assert steps.max() <= longest + 1e-6 and steps[:-1].min() >= longest - 0.02
+
+
+def test_inner_corner_transition():
+    # two 2 x 2 m panes meeting at a 90 degree inner corner (both climbable sides face the same
+    # room corner): the robot steps from one plane onto the other, as W-Climbot does, and the
+    # transition step's feet are perpendicular
+    from bimclimb.climbmap import ClimbingMap
+
+    def pane(i, poly, n):
+        P = np.asarray(poly, float)
+        if np.cross(P[1] - P[0], P[2] - P[0]) @ np.asarray(n, float) < 0:
+            P = P[::-1]
+        return {"id": i, "guid": f"p{i}", "ifc_class": "IfcPlate", "polygon": P.tolist(), "normal": n, "area": 4.0,
+                "side": "exterior"}
+
+    m = ClimbingMap.model_validate({
+        "source": {"file": "corner.ifc", "sha256": "0" * 64, "schema": "IFC4", "length_unit_scale": 1.0},
+        "walls": [pane(0, [[0, 0, 0], [0, 0, 2], [2, 0, 2], [2, 0, 0]], [0, -1, 0]),
+                  pane(1, [[2, 0, 0], [2, 0, 2], [2, -2, 2], [2, -2, 0]], [-1, 0, 0])],
+        "markers": [], "frames": []})
+    plan = bimclimb.plan(m, "0:0.5,1.0", "1:1.5,1.0", ROBOT)
+    kinds = [s.kind for s in plan.steps]
+    assert plan.report.status == "complete" and kinds.count("transition") == 1
+    t = kinds.index("transition")
+    a = np.array(plan.footholds[plan.steps[t].base_foothold].T_world_foothold)
+    b = np.array(plan.footholds[plan.steps[t].to_foothold].T_world_foothold)
+    assert abs(a[:3, 2] @ b[:3, 2]) < 1e-9                      # onto the perpendicular pane
+    assert plan.footholds[-1].wall_id == 1
