@@ -425,9 +425,10 @@ def test_hulls_let_the_cup_stand_where_the_cylinder_would_not(facade_map):
 
 
 def test_long_strides_on_open_glass():
-    # one 5 x 2 m pane with nothing on it: a 3.9 m walk takes ceil(3.9 / 0.7925) = 5 steps
-    # through the farthest-foothold rays (the longest step whose pre-suction point is in reach,
-    # less 5 mm off the singular stretch); the 7.5 cm grid alone tops out at 0.75 m, 6 steps
+    # one 5 x 2 m pane with nothing on it: a 3.8 m walk takes ceil(3.8 / longest) = 5 steps
+    # through the farthest-foothold rays (the longest step whose pre-suction point is within
+    # the arm's stretch less the robot's reach margin); the 7.5 cm grid alone tops out at
+    # 0.75 m, 6 steps
     from bimclimb.climbmap import ClimbingMap
 
     glass = {"id": 0, "guid": "pane", "ifc_class": "IfcPlate", "polygon": [[0, 0, 0], [5, 0, 0], [5, 0, 2], [0, 0, 2]],
@@ -435,11 +436,13 @@ def test_long_strides_on_open_glass():
     m = ClimbingMap.model_validate({"source": {"file": "pane.ifc", "sha256": "0" * 64, "schema": "IFC4",
                                                "length_unit_scale": 1.0}, "walls": [glass], "markers": [], "frames": []})
     k = ROBOT.kinematics
-    longest = math.sqrt((k.l_2 + k.l_3) ** 2 - (k.d_b + ROBOT.planning.pre_suction_offset - k.d_a) ** 2) - 0.005
-    plan = bimclimb.plan(m, "0:0.3,1.0", "0:4.2,1.0", ROBOT)
+    stretch = k.l_2 + k.l_3 - max(ROBOT.planning.reach_margin, 0.005)
+    longest = math.sqrt(stretch**2 - (k.d_b + ROBOT.planning.pre_suction_offset - k.d_a) ** 2)
+    assert 0.76 < longest < 0.8
+    plan = bimclimb.plan(m, "0:0.3,1.0", "0:4.1,1.0", ROBOT)
     X = np.array([np.array(f.T_world_foothold)[:3, 3] for f in plan.footholds])
     steps = np.linalg.norm(np.diff(X, axis=0), axis=1)
-    assert plan.report.steps == math.ceil(3.9 / longest) == 5
+    assert plan.report.steps == math.ceil(3.8 / longest) == 5
     assert steps.max() <= longest + 1e-6 and steps[:-1].min() >= longest - 0.02
 
 

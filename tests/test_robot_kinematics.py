@@ -166,6 +166,18 @@ def test_bad_robot_is_one_line_naming_the_key(edit, key):
     assert "\n" not in msg and msg.startswith("r.yaml: ") and key in msg
 
 
+def test_robot_files_of_1_0_still_read():
+    # 1.1 added planning.reach_margin (with a default); a 1.0 file without it reads
+    d = _data()
+    d["schema_version"] = "1.0.0"
+    d["planning"].pop("reach_margin")
+    r = robot_from_data(d, "old.yaml")
+    assert r.planning.reach_margin == pytest.approx(0.03) and load_robot().planning.reach_margin == pytest.approx(0.02)
+    d["planning"]["reach_margin"] = -0.01
+    with pytest.raises(RobotError, match="planning.reach_margin"):
+        robot_from_data(d, "old.yaml")
+
+
 def test_bad_robot_file_via_cli(tmp_path):
     from click.testing import CliRunner
 

@@ -200,7 +200,8 @@ class Planner:
         p = node.T[:3, 3]
         n = node.T[:3, 2]
         J2 = p + k.d_a * n
-        lo, hi = abs(k.l_2 - k.l_3), k.l_2 + k.l_3
+        lo, hi = abs(k.l_2 - k.l_3), self._arm_reach()
+        h = self.robot.planning.pre_suction_offset
         out = []
         near = [int(w2) for w2 in idx.walls_near(p, self.reach)
                 if (allowed is None or int(w2) in allowed)
@@ -220,13 +221,19 @@ class Planner:
                 uv, X, cl = self._line_candidates(p, n, w2)
             if len(uv) == 0:
                 continue
-            Wp = X + k.d_b * g.n
-            r = np.linalg.norm(Wp - J2, axis=1)
-            ok = (r <= hi) & (r >= lo) & (np.linalg.norm(X - p, axis=1) > 1e-9)
+            r = np.linalg.norm(X + k.d_b * g.n - J2, axis=1)              # joint 4 at the foothold
+            r_pre = np.linalg.norm(X + (k.d_b + h) * g.n - J2, axis=1)     # and at its pre-suction point
+            ok = (r_pre <= hi) & (r >= lo) & (np.linalg.norm(X - p, axis=1) > 1e-9)
             sel = np.nonzero(ok)[0]
             if len(sel):
                 out.append((w2, uv[sel], X[sel], cl[sel]))
         return out
+
+    def _arm_reach(self) -> float:
+        """How far joint 4 may be from joint 2 for a planned step: the arm's full stretch less
+        the robot's ``reach_margin`` (at least 5 mm: off the singular stretch)."""
+        k = self.robot.kinematics
+        return k.l_2 + k.l_3 - max(self.robot.planning.reach_margin, 0.005)
 
     def _coplanar(self, w2: int, p, n) -> bool:
         g = self.index.walls[w2]
@@ -237,13 +244,13 @@ class Planner:
     def _far_candidates(self, p, n, walls: list[int], goal) -> dict[int, list]:
         """wall -> [(uv, world, clearance)]: on each ray from ``p`` in the plane, fanned about
         the direction to ``goal``, the farthest valid foothold (1 cm apart, out to the longest
-        step whose pre-suction point is still in reach) and the wall it lies on."""
+        step whose pre-suction point is within :meth:`_arm_reach`) and the wall it lies on."""
         if goal is None or not walls:
             return {}
         k = self.robot.kinematics
         h = self.robot.planning.pre_suction_offset
-        reach = k.l_2 + k.l_3
-        rmax = math.sqrt(max(reach**2 - (k.d_b + h - k.d_a) ** 2, 0.0)) - 0.005  # off the singular stretch
+        reach = self._arm_reach()
+        rmax = math.sqrt(max(reach**2 - (k.d_b + h - k.d_a) ** 2, 0.0))
         to_goal = np.asarray(goal, float) - p
         to_goal -= (to_goal @ n) * n
         dist = float(np.linalg.norm(to_goal))
@@ -268,9 +275,10 @@ class Planner:
             if not len(inside):
                 continue
             slack, _ = idx.check_footholds(w2, uv[inside])
-            good = inside[slack > 0]
+            firm = slack > idx.LIFT_SLACK
+            good = inside[firm]
             best[good] = w2
-            slack_all[good] = slack[slack > 0]
+            slack_all[good] = slack[firm]
         out: dict[int, list] = {}
         B = best.reshape(len(a), len(radii))
         for i in range(len(a)):
@@ -308,7 +316,7 @@ class Planner:
         if len(uv) == 0:
             return uv, np.zeros((0, 3)), np.zeros(0)
         slack, _ = idx.check_footholds(w2, uv)
-        keep = slack > 0
+        keep = slack > idx.LIFT_SLACK
         uv = uv[keep]
         return uv, g.to_world(uv).reshape(-1, 3), slack[keep]
 

@@ -105,6 +105,12 @@ def _point_polygon2(p: np.ndarray, poly: np.ndarray) -> np.ndarray:
 class WallIndex:
     """Every wall's in-plane frame, the frames and markers near it, and foothold checks."""
 
+    #: slack (m) beyond the clearance that the planner's candidate footholds keep: a module
+    #: lifts off and sets down along the normal by a joint-linear move, which strays about a
+    #: millimetre sideways (measured: 1.1 mm at most for W-Climbot), so a foothold right at the
+    #: clearance would fail its own lift
+    LIFT_SLACK = 0.002
+
     def __init__(self, climbing_map, robot):
         from scipy.spatial import cKDTree
 
@@ -148,6 +154,7 @@ class WallIndex:
         self._frames_near_wall: dict[int, np.ndarray] = {}
         self._candidates: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._outlines: dict[int, dict[int, np.ndarray]] = {}
+        self._plane_outlines: dict[tuple, np.ndarray | None] = {}
 
     # ---- neighbourhoods ------------------------------------------------------------
     def frames_near(self, centre, radius: float) -> np.ndarray:
@@ -231,13 +238,22 @@ class WallIndex:
             mod = self.robot.modules.A
             c = self.robot.planning.clearance
             got = {}
+            # walls of one plane share each frame's outline: it is kept about the plane's own
+            # origin (the world origin's projection) and shifted to each wall's (u, v)
+            offset = float(g.origin @ g.n)
+            plane = (*np.round(g.n, 9), round(offset, 9))
+            shift = np.array([g.origin @ g.u, g.origin @ g.v])
             for j in self.frames_near_wall(wid):
                 hull = self.shapes.hulls.get(int(j))
                 if hull is None:
                     continue
-                out = hull_slab_outline(*hull, g.origin, g.n, g.u, g.v, -c, mod.height + c)
+                key = (int(j), plane)
+                if key not in self._plane_outlines:
+                    self._plane_outlines[key] = hull_slab_outline(*hull, offset * g.n, g.n, g.u, g.v, -c,
+                                                                  mod.height + c)
+                out = self._plane_outlines[key]
                 if out is not None:
-                    got[int(j)] = out
+                    got[int(j)] = out - shift
             self._outlines[wid] = got
         return got
 
@@ -255,7 +271,7 @@ class WallIndex:
                 uv = uv[quick]
             if len(uv):
                 slack, _ = self.check_footholds(wid, uv)
-                keep = slack > 0
+                keep = slack > self.LIFT_SLACK
                 uv, slack = uv[keep], slack[keep]
             else:
                 slack = np.zeros(0)

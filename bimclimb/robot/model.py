@@ -19,7 +19,7 @@ from ..errors import RobotError
 from ..formats import FormatModel, Matrix4, Vec3
 from ..versioning import load_versioned
 
-ROBOT_SCHEMA_VERSION = "1.0.0"
+ROBOT_SCHEMA_VERSION = "1.1.0"
 DEFAULT_ROBOT = Path(__file__).parent / "data" / "w-climbot.yaml"
 
 Positive = Annotated[float, Field(gt=0)]
@@ -79,6 +79,9 @@ class Planning(_Model):
     pre_suction_offset: Positive = Field(description="§6.1 safe distance of the pre-suction point off the wall (m)")
     clearance: float = Field(ge=0, description="distance kept from frames, obstacles and walls (m)")
     edge_margin: float = Field(ge=0, description="cup lip kept this far inside the glass edge (m)")
+    reach_margin: float = Field(0.03, ge=0, description=(
+        "kept from the arm's full stretch when the planner chooses a step (m, 1.1): a foothold corrected "
+        "from a base that is a few centimetres off (eq. 17) is still within reach"))
 
 
 class RobotModel(_Model):

@@ -11,7 +11,7 @@
 # photograph of Fig. 1 (two suction modules roughly a third of a link long, two long links
 # of similar length, a climbing stride of "roughly one glass module"), rounded to 5 mm /
 # 5 degrees.  Replace them with a measured robot file (`bimclimb plan --robot R.yaml`).
-schema_version: "1.0.0"
+schema_version: "1.1.0"
 name: W-Climbot
 chain: I-T-T-T-I
 kinematics:
@@ -45,3 +45,6 @@ planning:
   pre_suction_offset: 0.06   # §6.1: the pre-suction point is the foothold offset along the wall normal by this (assumption)
   clearance: 0.01            # minimum distance kept from frames, obstacles and walls (assumption)
   edge_margin: 0.01          # cup lip kept this far inside the glass edge (assumption)
+  reach_margin: 0.02         # kept from the full stretch when choosing a step, so that a foothold corrected
+                             # from a base a few cm off (eq. 17) is still reachable (assumption: about 2x the
+                             # base error bench/simulate.py measures)
