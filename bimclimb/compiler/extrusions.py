@@ -188,7 +188,40 @@ def _profile_points(profile, scale: float) -> tuple[np.ndarray, float | None, st
         pts = drop_collinear(pts)  # as the mesh path merges collinear side faces
     # keyed by value, so equal profiles of distinct entities share their analysis
     key = hashlib.blake2b(np.round(pts, 12).tobytes() + repr(radius).encode(), digest_size=12).hexdigest()
+    pts.setflags(write=False)  # shared by every prism of equal profile
     return pts, radius, key
+
+
+# attribute positions: IfcParameterizedProfileDef (ProfileType, ProfileName, Position, ...),
+# IfcRectangleProfileDef (..., XDim, YDim), IfcCircleProfileDef (..., Radius),
+# IfcArbitraryClosedProfileDef (ProfileType, ProfileName, OuterCurve), IfcPolyline (Points),
+# IfcIndexedPolyCurve (Points, Segments), IfcCartesianPointList (CoordList); the same in
+# IFC2X3, IFC4 and IFC4X3
+_PROFILE_POSITION, _PROFILE_CURVE = 2, 2
+
+
+def _profile_content(profile) -> tuple | None:
+    """Everything :func:`_profile_points` reads from ``profile``, as a hashable tuple
+    (equal tuples, equal results), or None when the profile is of another kind."""
+    cls = profile.is_a()
+    if cls == "IfcRectangleProfileDef" or cls == "IfcCircleProfileDef":
+        pos = profile.get_argument(_PROFILE_POSITION)
+        if pos is not None:
+            if pos.is_a() != "IfcAxis2Placement2D":
+                return None
+            loc, ref = pos.get_argument(0), pos.get_argument(1)
+            pos = (None if loc is None else loc.get_argument(0), None if ref is None else ref.get_argument(0))
+        if cls == "IfcCircleProfileDef":
+            return cls, pos, profile.get_argument(3)
+        return cls, pos, profile.get_argument(3), profile.get_argument(4)
+    if cls == "IfcArbitraryClosedProfileDef":
+        curve = profile.get_argument(_PROFILE_CURVE)
+        kind = curve.is_a()
+        if kind == "IfcPolyline":
+            return cls, kind, tuple(p.get_argument(0) for p in curve.get_argument(0))
+        if kind == "IfcIndexedPolyCurve" and not curve.get_argument(1):
+            return cls, kind, tuple(curve.get_argument(0).get_argument(0))
+    return None
 
 
 def _simple_polygon(pts: np.ndarray) -> bool:
@@ -231,6 +264,8 @@ class PrismReader:
         self.scale = unit_scale
         self.placements = PlacementResolver(unit_scale)
         self.profiles: dict[int, tuple] = {}
+        self.by_content: dict[tuple, tuple | Exception] = {}
+        self.content_hits = 0
         self.mapped: dict[int, tuple] = {}
         self.directions: dict[int, tuple] = {}
         self.with_features = _elements_with_features(model_file)
@@ -263,10 +298,19 @@ class PrismReader:
         key = profile.id()
         hit = self.profiles.get(key)
         if hit is None:
-            try:
-                hit = _profile_points(profile, self.scale)
-            except _Unsupported as exc:
-                hit = exc
+            # exporters write one profile entity per element but few distinct profiles:
+            # the points are cached on the profile's numbers, not only on its entity
+            content = _profile_content(profile)
+            hit = self.by_content.get(content) if content is not None else None
+            if hit is None:
+                try:
+                    hit = _profile_points(profile, self.scale)
+                except _Unsupported as exc:
+                    hit = exc
+                if content is not None:
+                    self.by_content[content] = hit
+            else:
+                self.content_hits += 1
             self.profiles[key] = hit
         if isinstance(hit, Exception):
             raise hit
