@@ -99,9 +99,10 @@ def map_info(climbing_map: ClimbingMap) -> dict[str, Any]:
 
 def obstacle_ratios(m: ClimbingMap) -> dict[str, Any] | None:
     """Envelope volume / hull volume over the frames and envelopes that carry a hull:
-    ``cylinder`` (the one cylinder of eq. 6) and ``best`` (the decomposition where there is
-    one, else the cylinder), each ``{mean, worst, worst_guid}``; ``decomposed`` counts the
+    ``cylinder`` (the one cylinder of eq. 6) and ``best`` (the union of the decomposition where
+    there is one, else the cylinder), each ``{mean, worst, worst_guid}``; ``decomposed`` counts the
     elements with a decomposition.  None when no entry has a hull (a 1.0 map)."""
+    from .kernels.decompose import union_volume
     from .kernels.hull import mesh_volume
 
     rows = []
@@ -112,8 +113,8 @@ def obstacle_ratios(m: ClimbingMap) -> dict[str, Any] | None:
         if hv <= 0:
             continue
         one = np.pi * f.radius**2 * float(np.linalg.norm(np.subtract(f.p1, f.p0)))
-        best = one if f.cylinders is None else sum(
-            np.pi * c.radius**2 * float(np.linalg.norm(np.subtract(c.p1, c.p0))) for c in f.cylinders)
+        best = one if f.cylinders is None else union_volume(
+            [c.p0 for c in f.cylinders], [c.p1 for c in f.cylinders], [c.radius for c in f.cylinders])
         rows.append((f.guid, one / hv, best / hv, f.cylinders is not None))
     if not rows:
         return None

@@ -24,10 +24,11 @@ FACADE = SAMPLES / "facade_ifc4_mm.ifc"
 # sha256 of the outputs of `make`-free CLI runs on the facade sample.  The map and the placed
 # IFC were recorded with the code before bimclimb/place.py and sheets.py were split into
 # bimclimb/markers/ (commit 2230c14); the PDF and the CSV after the CSV took the PDF's row
-# order; the map again when map 1.1.0 added hulls and cylinder decompositions.  The bytes depend on the writers' versions, recorded here with them.
+# order; the map again when map 1.1.0 added hulls and cylinder decompositions, and when prism
+# covers became strips of discs measured by their union.  The bytes depend on the writers' versions, recorded here with them.
 GOLDEN_VERSIONS = {"fpdf2": "2.9.0", "ifcopenshell": "0.9.0.post1"}
 GOLDEN = {
-    "map": "ffb65a31e6f60bfe5264f8033ab339fed3c8e2876708cfa0fc57c57f811ad808",  # map 1.1.0 (hulls, cylinders)
+    "map": "4c299f8de701f427c2ada5f6f9dc03c4a746f6a96f424dd84f84bb960ab07675",  # map 1.1.0, prism covers by strips of discs
     "pdf": "a3c763622bad0ee0ed1cd49745937d915232574ef28eee7b046de9c96e1b3b67",
     "csv": "fb2a5742d27e8350ac58a6a9960ac7dea0d73bff079f78562fa0319955a7d86a",
     "ifc": "1d97b7e9edda4aa4aecab428908f5a1be69aa16a3aea6605a5e358bb4d9c4f24",

@@ -55,6 +55,24 @@ def volume(c) -> float:
     return math.pi * c.radius**2 * float(np.linalg.norm(np.subtract(c.p1, c.p0)))
 
 
+def union_volume(cyls) -> float:
+    """Volume of the union of cylinders: for parallel cylinders of one extent (every prism
+    cover), shapely's union of their discs (fine polygons) x the length; else the sum of
+    their volumes (an upper bound)."""
+    P0 = np.array([np.asarray(c.p0, dtype=float) for c in cyls])
+    P1 = np.array([np.asarray(c.p1, dtype=float) for c in cyls])
+    d = P1[0] - P0[0]
+    length = float(np.linalg.norm(d))
+    axis = d / length
+    if not (np.allclose(P1 - P0, d, atol=1e-9) and np.allclose(P0 @ axis, P0[0] @ axis, atol=1e-9)):
+        return sum(volume(c) for c in cyls)
+    u = np.cross(axis, [1.0, 0.0, 0.0] if abs(axis[0]) < 0.9 else [0.0, 1.0, 0.0])
+    u /= np.linalg.norm(u)
+    w = np.cross(axis, u)
+    discs = [shapely.geometry.Point(float(p @ u), float(p @ w)).buffer(c.radius, quad_segs=1024) for p, c in zip(P0, cyls)]
+    return shapely.union_all(discs).area * length
+
+
 def kernel_cyl(c) -> Cylinder:
     return Cylinder(np.array(c.p0), np.array(c.p1), c.radius)
 
@@ -116,7 +134,9 @@ def test_mullion_decompositions_enclose_and_meet_the_bound():
         v, fc = meshes[f.guid]
         hv = ConvexHull(v).volume
         assert volume(f) > 2 * hv
-        assert sum(volume(c) for c in f.cylinders) <= 1.5 * hv, f.guid
+        # a 50 x 150 mm mullion: 3 cylinders along its section's long axis suffice
+        assert len(f.cylinders) <= 4, f.guid
+        assert union_volume(f.cylinders) <= 1.5 * hv, f.guid
         assert contains_any([kernel_cyl(c) for c in f.cylinders], inner_points(v, fc, 3000, rng), 1e-9).all()
 
 
@@ -151,7 +171,7 @@ def test_decomposition_of_l_shaped_and_slab_solids(case):
     assert cyls is not None and local.cylinder.volume > 2 * hv
     pts = np.concatenate([v] + [_box_points(lo, hi, 20000, rng) for lo, hi in boxes])
     assert contains_any(cyls, pts, 1e-9).all()
-    assert sum(c.volume for c in cyls) <= 1.5 * hv
+    assert union_volume(cyls) <= 1.5 * hv
 
 
 def test_cylinder_hull_holds_the_cylinder():
@@ -220,15 +240,19 @@ def test_profile_cover_encloses_random_convex_sections(seed):
     from bimclimb.kernels.cylinder import min_enclosing_circle
 
     _, r0 = min_enclosing_circle(P)
-    assert sum(math.pi * r * r for _, r in discs) <= math.pi * r0**2
+    union = shapely.union_all([shapely.geometry.Point(*c).buffer(r, quad_segs=1024) for c, r in discs]).area
+    assert union <= math.pi * r0**2 * (1 + 1e-9)
+    # and the cover's own measure of its union is shapely's (to the polygons' error)
+    from bimclimb.kernels.decompose import disc_union_area
+
+    assert disc_union_area([c for c, _ in discs], [r for _, r in discs]) == pytest.approx(union, rel=3e-5)
 
 
 @pytest.mark.parametrize("aspect", [2.0, 3.0, 4.0, 6.0, 12.0, 40.0])
 def test_thin_boxes_meet_the_bound(aspect, tmp_path):
     """Rectangular members and plates through the compiler's prism path: enclosing the
-    box, within 1.5x the hull for sections up to 4:1 (a plate covered across
-    its thickness); a long ribbon (6:1 to 40:1 sections, 3 m long) is only bettered, not
-    brought to 1.5x, within 48 cylinders (a known limit)."""
+    box, their union within 1.5x the hull for sections up to 40:1 (strips of discs along the
+    section's long axis; a plate covered across its thickness)."""
     from bimclimb.compiler.frames import _analyse
     from bimclimb.compiler.extrusions import Prism
 
@@ -242,8 +266,26 @@ def test_thin_boxes_meet_the_bound(aspect, tmp_path):
         if cyls is None:
             assert local.cylinder.volume <= 2 * hv
             continue
-        bound = 1.5 if aspect <= 4 else 1.8
-        assert sum(c.volume for c in cyls) <= bound * hv, (aspect, depth)
+        bound = 1.5
+        assert union_volume(cyls) <= bound * hv, (aspect, depth)
         rng = np.random.default_rng(0)
         pts = rng.uniform([-aspect * t / 2, -t / 2, 0], [aspect * t / 2, t / 2, depth], (20000, 3))
         assert contains_any(cyls, pts, 1e-9).all()
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_disc_union_area_against_shapely(seed):
+    from bimclimb.kernels.decompose import disc_union_area
+
+    rng = np.random.default_rng(seed)
+    k = 9
+    C = rng.normal(size=(k, 2))
+    R = rng.uniform(0.1, 1.0, k)
+    C[1], R[1] = C[0], R[0]  # a repeated disc
+    C[2], R[2] = C[3] + 0.05, 0.2  # a disc inside another
+    R[3] = 0.6
+    C[4] = C[5] + [0.3, 0.0]  # two touching and one far apart
+    C[8] = [40.0, 40.0]
+    truth = shapely.union_all([shapely.geometry.Point(*c).buffer(r, quad_segs=2048) for c, r in zip(C, R)]).area
+    assert disc_union_area(C, R) == pytest.approx(truth, rel=1e-5)
+    assert disc_union_area(C[:1], R[:1]) == pytest.approx(math.pi * R[0] ** 2, rel=1e-12)

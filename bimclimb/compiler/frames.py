@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..kernels.cylinder import Cylinder, cylinder_along, enveloping_cylinder, min_enclosing_circle
-from ..kernels.decompose import PROFILE_TARGET, cover_profile, decompose
+from ..kernels.decompose import PROFILE_TARGET, cover_profile, decompose, disc_union_area, union_volume
 from ..kernels.polygon import plane_basis
 from ..kernels.hull import (
     HullMesh,
@@ -101,7 +101,7 @@ def _profile_discs(points: np.ndarray, c: Cylinder) -> tuple[np.ndarray, np.ndar
         return None
     area = _area(_section(points, basis))
     r = np.array([d[1] for d in discs])
-    if np.pi * float(r @ r) > PROFILE_TARGET * area:
+    if disc_union_area([d[0] for d in discs], r) > PROFILE_TARGET * area:
         return None
     base = c.p0 + np.array([d[0] for d in discs]) @ basis
     base.setflags(write=False)
@@ -154,7 +154,8 @@ def _area(P: np.ndarray) -> float:
 
 
 def _total(cyls: list[Cylinder]) -> float:
-    return float(sum(np.pi * c.radius**2 * np.linalg.norm(c.p1 - c.p0) for c in cyls))
+    """Volume of the union of ``cyls`` (:func:`~bimclimb.kernels.decompose.union_volume`)."""
+    return union_volume([c.p0 for c in cyls], [c.p1 for c in cyls], [c.radius for c in cyls])
 
 
 def _rank(cyls: list[Cylinder], hull_vol: float) -> tuple:

@@ -185,6 +185,8 @@ def _hex_centres(lo: np.ndarray, hi: np.ndarray, R: float, limit: int) -> np.nda
     return np.stack([c0[0] + (ii + 0.5 * (jj & 1)) * dx, c0[1] + jj * dy], axis=-1).reshape(-1, 2)
 
 
+#: strips tried along a section's long axis before hexagonal tilings
+MAX_STRIPS = MAX_CYLINDERS
 #: volume target of a prism's disc cover (below 1.5 for the rounding of the written map)
 PROFILE_TARGET = 1.49
 
@@ -275,6 +277,109 @@ def _search(attempt, budget: float, refine: bool = True):
     return best
 
 
+def disc_union_area(centres, radii) -> float:
+    """Exact area of the union of discs ``centres: (k, 2)``, ``radii: (k,)``: Green's
+    theorem over the arcs of each circle that no other disc covers (the union's boundary,
+    counter-clockwise).  Parallel cylinders of one extent (a prism's cover) have the union
+    volume ``disc_union_area(...) x length``."""
+    C = [(float(x), float(y)) for x, y in np.asarray(centres, dtype=float).reshape(-1, 2)]
+    R = [float(r) for r in np.asarray(radii, dtype=float).reshape(-1)]
+    keep = []
+    for i, ((xi, yi), ri) in enumerate(zip(C, R)):
+        if ri <= 0:
+            continue
+        inside = False
+        for j, ((xj, yj), rj) in enumerate(zip(C, R)):
+            if j == i:
+                continue
+            d = math.hypot(xi - xj, yi - yj)
+            # i lies in j (of two equal discs the later one stays)
+            if d + ri <= rj and (d + ri < rj or ri < rj or j > i):
+                inside = True
+                break
+        if not inside:
+            keep.append(i)
+    total = 0.0
+    for i in keep:
+        (xi, yi), ri = C[i], R[i]
+        cover = []
+        for j in keep:
+            if j == i:
+                continue
+            (xj, yj), rj = C[j], R[j]
+            d = math.hypot(xj - xi, yj - yi)
+            if d >= ri + rj or d + rj <= ri:
+                continue  # apart, or j inside i: no arc of i covered
+            phi = math.atan2(yj - yi, xj - xi)
+            a = math.acos(max(-1.0, min(1.0, (ri * ri + d * d - rj * rj) / (2 * ri * d))))
+            lo = (phi - a) % (2 * math.pi)
+            hi = lo + 2 * a
+            cover.append((lo, hi))
+            if hi > 2 * math.pi:
+                cover.append((lo - 2 * math.pi, hi - 2 * math.pi))
+        cover.sort()
+        free = []
+        at = 0.0
+        for lo, hi in cover:
+            if lo > at:
+                free.append((at, min(lo, 2 * math.pi)))
+            at = max(at, hi)
+        if at < 2 * math.pi:
+            free.append((at, 2 * math.pi))
+        for a, b in free:
+            if b <= a:
+                continue
+            total += 0.5 * (ri * ri * (b - a) + ri * (xi * (math.sin(b) - math.sin(a)) - yi * (math.cos(b) - math.cos(a))))
+    return total
+
+
+def union_volume(p0, p1, radius) -> float:
+    """Volume of the union of cylinders ``p0, p1: (k, 3)``, ``radius: (k,)``: exact for
+    parallel cylinders of one extent (a prism's cover: the union of their discs x the
+    length), else the sum of their volumes (an upper bound)."""
+    P0 = np.asarray(p0, dtype=float).reshape(-1, 3)
+    P1 = np.asarray(p1, dtype=float).reshape(-1, 3)
+    r = np.asarray(radius, dtype=float).reshape(-1)
+    if not r.size:
+        return 0.0
+    lengths = np.linalg.norm(P1 - P0, axis=1)
+    total = float(np.sum(np.pi * r * r * lengths))
+    length = float(lengths[0])
+    if r.size == 1 or length <= 0:
+        return total
+    axis = (P1[0] - P0[0]) / length
+    t0, t1 = P0 @ axis, P1 @ axis
+    s0, s1 = P0 - t0[:, None] * axis, P1 - t1[:, None] * axis
+    tol = 1e-9 * max(1.0, float(np.abs(P0).max()), float(np.abs(P1).max()))
+    if (np.abs(t0 - t0[0]) <= tol).all() and (np.abs(t1 - t1[0]) <= tol).all() and (np.abs(s0 - s1) <= tol).all():
+        return disc_union_area((s0 - s0[0]) @ plane_basis(axis).T, r) * length
+    return total
+
+
+def _strips(Q: np.ndarray, k: int) -> list[tuple[np.ndarray, float]]:
+    """``k`` discs along x over the convex polygon ``Q: (m, 2)`` (CCW): each the smallest
+    circle of Q's part in one of k equal strips across its x extent."""
+    lo, hi = float(Q[:, 0].min()), float(Q[:, 0].max())
+    w = (hi - lo) / k
+    Q_list = [(float(a), float(b)) for a, b in Q]
+    out = []
+    for i in range(k):
+        a = lo + i * w if i else -math.inf
+        b = lo + (i + 1) * w if i < k - 1 else math.inf
+        G = Q_list
+        if a != -math.inf:
+            G = _clip_list(G, -1.0, 0.0, -a)
+        if b != math.inf and len(G) >= 3:
+            G = _clip_list(G, 1.0, 0.0, b)
+        if len(G) >= 3:
+            out.append(min_enclosing_circle(np.array(G)))
+    return out
+
+
+def _union(discs: list[tuple[np.ndarray, float]]) -> float:
+    return disc_union_area([c for c, _ in discs], [r for _, r in discs])
+
+
 def cover_profile(profile: np.ndarray, radius: float | None = None, target: float = PROFILE_TARGET,
                   cache: dict | None = None) -> list[tuple[np.ndarray, float]] | None:
     """Discs ``(centre (2,), r)`` covering the profile ``profile: (k, 2)`` of a right prism
@@ -307,12 +412,25 @@ def cover_profile(profile: np.ndarray, radius: float | None = None, target: floa
         if hit is not False:
             return None if hit is None else [(mean + c @ vt, r) for c, r in hit]
     size = float(np.ptp(Q, axis=0).max())
+    budget = target * area
+    # first k discs along the section's long axis (a mullion: 3 for 3:1), the fewest
+    # whose union is within the target; then hexagonal tilings, for sections strips fit badly
+    best = None
+    for k in range(1, MAX_STRIPS + 1):
+        discs = _strips(Q, k)
+        got = (_union(discs), discs)
+        if best is None or got[0] < best[0]:
+            best = got
+        if got[0] <= budget:
+            break
+    if best[0] > budget:
+        def attempt(k: float):
+            discs = _discs_over(Q, size / (math.sqrt(3) * k), MAX_CYLINDERS)
+            return None if discs is None else (_union(discs), discs)
 
-    def attempt(k: float):
-        discs = _discs_over(Q, size / (math.sqrt(3) * k), MAX_CYLINDERS)
-        return None if discs is None else (sum(math.pi * r * r for _, r in discs), discs)
-
-    best = _search(attempt, target * area)
+        tiled = _search(attempt, budget)
+        if tiled is not None and (tiled[0] <= budget or tiled[0] < best[0]):
+            best = tiled
     if key is not None:
         cache[key] = None if best is None else best[1]
     if best is None:
