@@ -69,6 +69,7 @@ class PlacementResolver:
         self.scale = unit_scale
         self.cache: dict[int, np.ndarray] = {}
         self.axes: dict[int, np.ndarray] = {}
+        self.by_content: dict[tuple, np.ndarray] = {}
 
     def __call__(self, placement) -> np.ndarray:
         if placement is None:
@@ -92,7 +93,13 @@ class PlacementResolver:
         key = p.id()
         hit = self.axes.get(key)
         if hit is None:
-            hit = self.axes[key] = axis2placement(p, self.scale)
+            # exporters write one placement per element, many with equal numbers
+            content = _axis_content(p)
+            hit = self.by_content.get(content)
+            if hit is None:
+                hit = self.by_content[content] = _axis_matrix(content, self.scale)
+                hit.setflags(write=False)
+            self.axes[key] = hit
         return hit
 
 
@@ -116,13 +123,29 @@ def axis2placement(p, scale: float) -> np.ndarray:
     RefDirection), IfcCartesianPoint (Coordinates), IfcDirection (DirectionRatios)."""
     if p is None:
         return np.eye(4)
+    return _axis_matrix(_axis_content(p), scale)
+
+
+def _axis_content(p) -> tuple:
+    """What :func:`axis2placement` reads of ``p``: (class, location, axis or None, reference
+    direction or None), plain tuples."""
     cls = p.is_a()
     location = p.get_argument(0)
     loc = tuple(location.get_argument(0)) if location is not None else (0.0, 0.0, 0.0)
     if cls == "IfcAxis2Placement3D":
         axis, ref = p.get_argument(1), p.get_argument(2)
-        zx, zy, zz = _unit(axis.get_argument(0)) if axis is not None else (0.0, 0.0, 1.0)
-        xx, xy, xz = _unit(ref.get_argument(0)) if ref is not None else (1.0, 0.0, 0.0)
+        return cls, loc, None if axis is None else axis.get_argument(0), None if ref is None else ref.get_argument(0)
+    if cls == "IfcAxis2Placement2D":
+        ref = p.get_argument(1)
+        return cls, loc, None, None if ref is None else ref.get_argument(0)
+    return cls, loc, None, None
+
+
+def _axis_matrix(content: tuple, scale: float) -> np.ndarray:
+    cls, loc, axis, ref = content
+    if cls == "IfcAxis2Placement3D":
+        zx, zy, zz = _unit(axis) if axis is not None else (0.0, 0.0, 1.0)
+        xx, xy, xz = _unit(ref) if ref is not None else (1.0, 0.0, 0.0)
         dot = xx * zx + xy * zy + xz * zz
         if abs(dot) > 1 - 1e-12:  # degenerate RefDirection: fall back to a default X
             xx, xy, xz = (1.0, 0.0, 0.0) if abs(zx) < 0.9 else (0.0, 1.0, 0.0)
@@ -134,8 +157,7 @@ def axis2placement(p, scale: float) -> np.ndarray:
             [[xx, yx, zx, lx * scale], [xy, yy, zy, ly * scale], [xz, yz, zz, lz * scale], [0.0, 0.0, 0.0, 1.0]]
         )
     if cls == "IfcAxis2Placement2D":
-        ref = p.get_argument(1)
-        xx, xy, _ = _unit(tuple(ref.get_argument(0))[:2]) if ref is not None else (1.0, 0.0, 0.0)
+        xx, xy, _ = _unit(tuple(ref)[:2]) if ref is not None else (1.0, 0.0, 0.0)
         m = np.eye(4)
         m[0, 0], m[1, 0], m[0, 1], m[1, 1] = xx, xy, -xy, xx
         m[0, 3], m[1, 3] = loc[0] * scale, loc[1] * scale
@@ -230,6 +252,19 @@ def _simple_polygon(pts: np.ndarray) -> bool:
     return bool(shapely.Polygon(pts).is_valid)
 
 
+def _cto3d_content(op) -> tuple:
+    """What :func:`_cto3d` reads of ``op`` (an IfcCartesianTransformationOperator3D: Axis1,
+    Axis2, LocalOrigin, Scale, Axis3), hashable."""
+    def ratios(d):
+        return None if d is None else d.get_argument(0)
+
+    if op.is_a() != "IfcCartesianTransformationOperator3D":
+        raise _Unsupported(op.is_a())
+    origin = op.get_argument(2)
+    return (op.is_a(), ratios(op.get_argument(0)), ratios(op.get_argument(1)),
+            None if origin is None else origin.get_argument(0), op.get_argument(3), ratios(op.get_argument(4)))
+
+
 def _cto3d(op, scale: float) -> np.ndarray:
     """4x4 of an IfcCartesianTransformationOperator3D with unit scale (else unsupported)."""
     if not op.is_a("IfcCartesianTransformationOperator3D") or op.is_a("IfcCartesianTransformationOperator3DnonUniform"):
@@ -267,15 +302,21 @@ class PrismReader:
         self.by_content: dict[tuple, tuple | Exception] = {}
         self.content_hits = 0
         self.mapped: dict[int, tuple] = {}
+        self.sources: dict[int, tuple] = {}
+        self.operators: dict[tuple, np.ndarray] = {}
         self.directions: dict[int, tuple] = {}
         self.with_features = _elements_with_features(model_file)
 
     def _body_item(self, product):
-        reps = [r for r in product.get_argument(_PRODUCT_SHAPE).get_argument(_SHAPE_REPRESENTATIONS)
-                if r.get_argument(_REP_IDENTIFIER) == "Body" and r.get_argument(_REP_ITEMS)]
-        if len(reps) != 1:
+        bodies = []
+        for r in product.get_argument(_PRODUCT_SHAPE).get_argument(_SHAPE_REPRESENTATIONS):
+            if r.get_argument(_REP_IDENTIFIER) == "Body":
+                items = r.get_argument(_REP_ITEMS)
+                if items:
+                    bodies.append(items)
+        if len(bodies) != 1:
             raise _Unsupported("not one body representation")
-        items = reps[0].get_argument(_REP_ITEMS)
+        items = bodies[0]
         if len(items) != 1:
             raise _Unsupported("body is not one item")
         item = items[0]
@@ -284,14 +325,30 @@ class PrismReader:
         key = item.id()
         hit = self.mapped.get(key)
         if hit is None:
-            source = item.MappingSource
-            inner = source.MappedRepresentation
-            if len(inner.Items) != 1:
+            # IfcMappedItem (MappingSource, MappingTarget); IfcRepresentationMap
+            # (MappingOrigin, MappedRepresentation): one source per type, read once
+            source = item.get_argument(0)
+            inner_item, origin = self._source(source)
+            target = item.get_argument(1)
+            content = _cto3d_content(target)
+            op = self.operators.get(content)
+            if op is None:
+                op = self.operators[content] = _cto3d(target, self.scale)
+            hit = self.mapped[key] = (inner_item, op @ origin)
+        return hit
+
+    def _source(self, source) -> tuple:
+        key = source.id()
+        hit = self.sources.get(key)
+        if hit is None:
+            inner = source.get_argument(1)
+            items = inner.get_argument(_REP_ITEMS)
+            if len(items) != 1:
                 raise _Unsupported("mapped body is not one item")
-            origin = source.MappingOrigin
+            origin = source.get_argument(0)
             if not origin.is_a("IfcAxis2Placement3D"):
                 raise _Unsupported("2D mapping origin")
-            hit = self.mapped[key] = (inner.Items[0], _cto3d(item.MappingTarget, self.scale) @ axis2placement(origin, self.scale))
+            hit = self.sources[key] = (items[0], self.placements.axis(origin))
         return hit
 
     def _profile(self, profile):
