@@ -176,10 +176,14 @@ def _extrude(discs, c: Cylinder, basis: np.ndarray) -> list[Cylinder] | None:
 
 def _analyse(shape: Shape, profiles: dict[str, list | None]) -> _Local:
     if isinstance(shape, Prism):
-        c = _prism_cylinder(shape)
+        pkey = shape.key.rsplit("/", 1)[0]
+        # one profile at many lengths (exporters' members): its section's numbers once
+        section = profiles.get("section/" + pkey)
+        if section is None:
+            section = profiles["section/" + pkey] = _section_numbers(shape.profile, shape.radius)
+        c = _prism_cylinder(shape, section)
         if shape.radius is not None:
             return _Local(c, None, None, True)
-        pkey = shape.key.rsplit("/", 1)[0]
         hit = profiles.get("hull2d/" + pkey)
         if hit is None:
             flat = prism_hull(shape.profile, 1.0)
@@ -236,15 +240,29 @@ def _is_rectangle(P: np.ndarray) -> bool:
     return bool((dots <= 1e-9 * (e**2).sum(axis=1)).all())
 
 
-def _prism_cylinder(prism: Prism) -> Cylinder:
+def _section_numbers(P: np.ndarray, radius: float | None) -> tuple:
+    """What :func:`_prism_cylinder` needs of a profile, whatever the depth:
+    (is a rectangle, its two edge lengths, the section's smallest circle's centre x, y and radius)."""
+    rect = _is_rectangle(P)
+    e0 = float(np.hypot(*(P[1] - P[0]))) if rect else 0.0
+    e1 = float(np.hypot(*(P[2] - P[1]))) if rect else 0.0
+    if radius is not None:
+        # a circle: its centre is the profile's centroid (the polygon is regular)
+        c, r = P.mean(axis=0), radius
+    else:
+        c, r = min_enclosing_circle(P)
+    return rect, e0, e1, float(c[0]), float(c[1]), float(r)
+
+
+def _prism_cylinder(prism: Prism, section: tuple | None = None) -> Cylinder:
     """Exact cylinder of a right prism, in its solid frame: the section's minimal enclosing
     circle, along the extrusion — or, for a box longer across than deep, along its longest
-    edge, as the mesh path chooses the longest prism direction."""
+    edge, as the mesh path chooses the longest prism direction.  ``section``: the profile's
+    :func:`_section_numbers` (computed when not given)."""
     P = prism.profile
     d = prism.depth
-    if _is_rectangle(P):
-        e0 = float(np.hypot(*(P[1] - P[0])))
-        e1 = float(np.hypot(*(P[2] - P[1])))
+    rect, e0, e1, cx, cy, r = section if section is not None else _section_numbers(P, prism.radius)
+    if rect:
         if max(e0, e1) > d:
             local = np.zeros((8, 3))
             local[:4, :2] = P
@@ -253,12 +271,7 @@ def _prism_cylinder(prism: Prism) -> Cylinder:
             edge = P[1] - P[0] if e0 >= e1 else P[2] - P[1]
             axis = np.array([edge[0], edge[1], 0.0])
             return enveloping_cylinder(local, np.array([axis / np.linalg.norm(axis)]))
-    if prism.radius is not None:
-        # a circle: its centre is the profile's centroid (the polygon is regular)
-        c, r = P.mean(axis=0), prism.radius
-    else:
-        c, r = min_enclosing_circle(P)
-    return Cylinder(np.array([c[0], c[1], 0.0]), np.array([c[0], c[1], d]), float(r), True)
+    return Cylinder(np.array([cx, cy, 0.0]), np.array([cx, cy, d]), r, True)
 
 
 def _canonical_parts(P0: np.ndarray, P1: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, ...]:
