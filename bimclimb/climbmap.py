@@ -12,6 +12,7 @@ version is refused.
 from __future__ import annotations
 
 import json
+import re
 from typing import Annotated, Any, Literal
 
 from pydantic import ConfigDict, Field
@@ -28,6 +29,66 @@ MAX_COORDINATE = 1e8
 
 def _compact(value: Any) -> str:
     return json.dumps(value, separators=(", ", ": "), ensure_ascii=False)
+
+
+# orjson writes what _compact writes but for its separators (",", ":") and floats below 1e-4
+# (0.00001 for 1e-05, 1.5e-7 for 1.5e-07), which the patterns below give back Python's repr
+# of; a string those fixes could touch goes in as a placeholder (control characters, which no
+# placeholder-free text then holds) and comes out as the stdlib's text of it
+_UNSAFE_TEXT = re.compile(r'[\x00-\x1f",:\\]|e-|0\.0000')
+_ORJSON_SMALL = re.compile(rb"0\.0000\d+")  # (a literal start: the regex engine skips ahead)
+_ORJSON_EXPONENT = re.compile(rb"e-(\d)(?!\d)")
+_PLACEHOLDER = re.compile(rb'"\\u0001(\d+)\\u0001"')
+
+
+def _python_float(m: "re.Match[bytes]") -> bytes:
+    before = m.string[m.start() - 1:m.start()]
+    if before.isdigit() or before == b".":  # the tail of a longer number (10.00001)
+        return m.group()
+    return repr(float(m.group())).encode()  # a sign before it stays
+
+
+def _compact_many(entries: list[dict[str, Any]]) -> list[str]:
+    """``[_compact(e) for e in entries]``, the same text, through orjson (several times
+    faster).  Only top-level strings are checked: the nested hull and cylinder models hold
+    numbers only (a test keeps that true)."""
+    try:
+        import orjson
+    except ImportError:  # a declared dependency; the stdlib encoder gives the same text
+        return [_compact(e) for e in entries]
+    out: list[str | None] = [None] * len(entries)
+    fast: list[int] = []
+    blobs: list[bytes] = []
+    texts: list[bytes] = []  # the stdlib's text of each placeholder's string
+    unsafe = _UNSAFE_TEXT.search
+    # the entries holding a string to set aside: one search over each key's strings first
+    marked: set[int] = set()
+    for key in {k for k, v in entries[0].items() if type(v) is str or v is None} if entries else ():
+        column = [e.get(key) for e in entries]
+        if unsafe("\n".join(v for v in column if type(v) is str)):
+            marked.update(i for i, v in enumerate(column) if type(v) is str and unsafe(v))
+    for i, e in enumerate(entries):
+        if i in marked or (i and e.keys() != entries[0].keys()):
+            e = dict(e)
+            for k, v in e.items():
+                if type(v) is str and unsafe(v):
+                    e[k] = f"\x01{len(texts)}\x01"
+                    texts.append(json.dumps(v, ensure_ascii=False).encode("utf-8"))
+        try:
+            blobs.append(orjson.dumps(e))
+            fast.append(i)
+        except TypeError:  # e.g. an integer beyond 64 bits
+            out[i] = _compact(entries[i])
+    if blobs:
+        text = b"\n".join(blobs).replace(b",", b", ").replace(b":", b": ")
+        if b"0.0000" in text:
+            text = _ORJSON_SMALL.sub(_python_float, text)
+        text = _ORJSON_EXPONENT.sub(rb"e-0\1", text)
+        if texts:
+            text = _PLACEHOLDER.sub(lambda m: texts[int(m.group(1))], text)
+        for i, line in zip(fast, text.decode("utf-8").split("\n")):
+            out[i] = line
+    return out  # type: ignore[return-value]
 
 _Model = FormatModel  # a map holds finite numbers only (NaN / Infinity are refused)
 
@@ -153,7 +214,7 @@ class ClimbingMap(_Model):
                 continue
             # walls, markers and frames hold JSON types (no aliases) and, in frames, the
             # nested hull / cylinder models: their field dicts serialise in field order
-            text = [_compact(e.__dict__) if key != "frames" else _compact(_frame_dict(e)) for e in entries]
+            text = _compact_many([e.__dict__ if key != "frames" else _frame_dict(e) for e in entries])
             lines.append(f" {json.dumps(key)}: [")
             lines.extend(f"  {t}," for t in text[:-1])
             lines.append(f"  {text[-1]}")
