@@ -81,6 +81,10 @@ def _gc_paused():
         yield
     finally:
         if enabled:
+            # the objects made meanwhile go to the oldest generation without a scan: enabling
+            # alone would scan them all at the next allocation (0.1 s per 1,000,000)
+            gc.freeze()
+            gc.unfreeze()
             gc.enable()
 
 
