@@ -86,12 +86,16 @@ def classify(model: LoadedModel, rules: Rules) -> Classification:
 
     never = _subtypes(f, NEVER)
 
+    element_of: dict[int, object] = {}  # step id -> the element (not read again by id)
+
     def assign(el, r: str, container: str | None = None) -> None:
-        if el.id() in marker_ids or el.is_a() in never:
+        eid = el.id()
+        if eid in marker_ids or el.is_a() in never:
             return
-        role[el.id()] = r
+        role[eid] = r
+        element_of[eid] = el
         if container:
-            container_of[el.id()] = container
+            container_of[eid] = container
 
     for cls in rules.frame_classes:
         for el in _by_type(f, cls):
@@ -101,7 +105,7 @@ def classify(model: LoadedModel, rules: Rules) -> Classification:
             assign(el, "envelope")
     def container_guid(el) -> str | None:
         agg = storeys.parent.get(el.id())
-        return agg.GlobalId if agg is not None and agg.is_a("IfcElement") else None
+        return agg.get_argument(_GLOBAL_ID) if agg is not None and agg.is_a("IfcElement") else None
 
     plate_types = _PredefinedTypes(f)
     for el in _by_type(f, "IfcPlate"):
@@ -116,13 +120,15 @@ def classify(model: LoadedModel, rules: Rules) -> Classification:
                 if rules.body_walls and host.Representation is not None and _has_body(host):
                     assign(host, "body_wall")
                 continue
+            host_guid = host.get_argument(_GLOBAL_ID)
             for part in parts:
-                if part.id() in storeys.children and part.get_argument(_REPRESENTATION) is None:
+                pid = part.id()
+                if pid in storeys.children and part.get_argument(_REPRESENTATION) is None:
                     continue  # a grouping aggregate (e.g. IfcElementAssembly): its parts count
                 if part.is_a("IfcPlate"):
-                    assign(part, "wall", host.GlobalId)
-                elif part.id() not in role or role[part.id()] == "envelope":
-                    assign(part, "frame", host.GlobalId)
+                    assign(part, "wall", host_guid)
+                elif pid not in role or role[pid] == "envelope":
+                    assign(part, "frame", host_guid)
     for r in rules.rule:
         try:
             import ifcopenshell.util.selector as sel
@@ -141,7 +147,7 @@ def classify(model: LoadedModel, rules: Rules) -> Classification:
 
     groups: dict[str, list[ElementInfo]] = {"wall": [], "body_wall": [], "frame": [], "envelope": []}
     for step_id, r in role.items():
-        el = f.by_id(step_id)
+        el = element_of[step_id]
         if el.get_argument(_REPRESENTATION) is None:
             issues.append(Issue(el.GlobalId, el.is_a(), "no geometry (no Representation)", "no-geometry"))
             continue
@@ -153,10 +159,12 @@ def classify(model: LoadedModel, rules: Rules) -> Classification:
     ignored: dict[str, int] = {}
     context: list[int] = []
     for el in f.by_type("IfcElement"):
-        if el.id() not in selected:
-            ignored[el.is_a()] = ignored.get(el.is_a(), 0) + 1
-            if not el.is_a("IfcFeatureElement") and el.get_argument(_PLACEMENT) is not None and el.id() not in storeys.parent:
-                context.append(el.id())
+        eid = el.id()
+        if eid not in selected:
+            name = el.is_a()
+            ignored[name] = ignored.get(name, 0) + 1
+            if not el.is_a("IfcFeatureElement") and el.get_argument(_PLACEMENT) is not None and eid not in storeys.parent:
+                context.append(eid)
     context += [s.id() for s in f.by_type("IfcSpace") if s.ObjectPlacement is not None]
     step = max(1, len(context) // CONTEXT_SAMPLES)
     context = sorted(context)[::step][:CONTEXT_SAMPLES]
@@ -181,10 +189,26 @@ class _PredefinedTypes:
 
     def __init__(self, f: ifcopenshell.file):
         self.type_of: dict[int, object] = {}
+        # IfcRelDefinesByType (..., RelatedObjects, RelatingType), by position
         for rel in f.by_type("IfcRelDefinesByType"):
-            for el in rel.RelatedObjects or ():  # None: a damaged file
+            for el in rel.get_argument(_REL_OBJECTS) or ():  # None: a damaged file
                 if isinstance(el, ifcopenshell.entity_instance):
-                    self.type_of[el.id()] = rel.RelatingType
+                    self.type_of[el.id()] = rel.get_argument(_REL_OBJECTS + 1)
+        self.index: dict[tuple[str, str], int | None] = {}
+
+    def _attribute(self, el, name: str):
+        """``getattr(el, name, None)`` by the attribute's position (one look-up per class)."""
+        key = (el.is_a(), name)
+        i = self.index.get(key, -1)
+        if i == -1:
+            try:
+                i = el.get_argument_index(name)  # 0xFFFFFFFF: no such attribute
+            except Exception:
+                i = None
+            if i is not None and not 0 <= i < len(el):
+                i = None
+            self.index[key] = i
+        return None if i is None else el.get_argument(i)
 
     def __call__(self, el) -> str | None:
         t = self.type_of.get(el.id())
@@ -194,9 +218,9 @@ class _PredefinedTypes:
                 value = getattr(t, "ElementType", None)
             if value and value != "NOTDEFINED":
                 return value
-        value = getattr(el, "PredefinedType", None)
+        value = self._attribute(el, "PredefinedType")
         if value == "USERDEFINED" or not value:
-            value = getattr(el, "ObjectType", None)
+            value = self._attribute(el, "ObjectType")
         return value
 
 
@@ -240,19 +264,24 @@ class _StoreyLookup:
     def __init__(self, f: ifcopenshell.file):
         self.container: dict[int, object] = {}
         # (None and non-entity values: dangling references of a damaged file, left out)
+        # IfcRelContainedInSpatialStructure (..., RelatedElements, RelatingStructure) and
+        # IfcRelAggregates / IFC2X3 IfcRelDecomposes (..., RelatingObject, RelatedObjects),
+        # by position (the same in IFC2X3, IFC4 and IFC4X3)
         for rel in f.by_type("IfcRelContainedInSpatialStructure"):
-            if rel.RelatingStructure is None:
+            structure = rel.get_argument(5)
+            if structure is None:
                 continue
-            for el in rel.RelatedElements or ():
+            for el in rel.get_argument(4) or ():
                 if isinstance(el, ifcopenshell.entity_instance):
-                    self.container.setdefault(el.id(), rel.RelatingStructure)
+                    self.container.setdefault(el.id(), structure)
         self.parent: dict[int, object] = {}
         self.children: dict[int, list] = {}
         for rel in f.by_type("IfcRelAggregates"):
-            whole = rel.RelatingObject
+            whole = rel.get_argument(4)
             if not isinstance(whole, ifcopenshell.entity_instance):
                 continue
-            for el in rel.RelatedObjects or ():
+            related = rel.get_argument(5)
+            for el in (related if isinstance(related, tuple) else (related,) if related is not None else ()):
                 if not isinstance(el, ifcopenshell.entity_instance):
                     continue
                 self.parent[el.id()] = whole
