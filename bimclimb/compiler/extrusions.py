@@ -39,6 +39,8 @@ class Prism:
     profile: np.ndarray
     depth: float
     radius: float | None = None
+    #: the profile's vertex mean (x, y), shared by every prism of the profile; None: computed
+    centre: tuple[float, float] | None = None
 
     @property
     def vertices(self) -> np.ndarray:
@@ -53,8 +55,10 @@ class Prism:
     @property
     def centroid(self) -> np.ndarray:
         """Mean of the vertices, world ``(3,)``."""
-        c = self.profile.mean(axis=0)
-        return self.matrix[:3, :3] @ np.array([c[0], c[1], 0.5 * self.depth]) + self.matrix[:3, 3]
+        cx, cy = self.centre if self.centre is not None else self.profile.mean(axis=0)
+        m = self.matrix
+        z = 0.5 * self.depth
+        return m[:3, 0] * cx + m[:3, 1] * cy + m[:3, 2] * z + m[:3, 3]
 
 
 class _Unsupported(Exception):
@@ -166,7 +170,7 @@ def _axis_matrix(content: tuple, scale: float) -> np.ndarray:
 
 
 def _profile_points(profile, scale: float) -> tuple[np.ndarray, float | None, str]:
-    """(points (k, 2) CCW in metres, circle radius or None, cache key)."""
+    """(points (k, 2) CCW in metres, circle radius or None, cache key, the points' mean)."""
     cls = profile.is_a()
     pos = getattr(profile, "Position", None)
     P = axis2placement(pos, scale) if pos is not None else np.eye(4)
@@ -211,7 +215,7 @@ def _profile_points(profile, scale: float) -> tuple[np.ndarray, float | None, st
     # keyed by value, so equal profiles of distinct entities share their analysis
     key = hashlib.blake2b(np.round(pts, 12).tobytes() + repr(radius).encode(), digest_size=12).hexdigest()
     pts.setflags(write=False)  # shared by every prism of equal profile
-    return pts, radius, key
+    return pts, radius, key, tuple(float(v) for v in pts.mean(axis=0))
 
 
 # attribute positions: IfcParameterizedProfileDef (ProfileType, ProfileName, Position, ...),
@@ -389,11 +393,12 @@ class PrismReader:
         depth = float(item.get_argument(_SOLID_DEPTH)) * self.scale
         if depth <= 0:
             raise _Unsupported("zero depth")
-        pts, radius, pkey = self._profile(item.get_argument(_SOLID_AREA))
+        pts, radius, pkey, centre = self._profile(item.get_argument(_SOLID_AREA))
         placement = self.placements(product.get_argument(_PRODUCT_PLACEMENT))
         solid = self.placements.axis(item.get_argument(_SOLID_POSITION))
         matrix = placement @ solid if mapped is None else placement @ mapped @ solid
-        return Prism(key=f"{pkey}/{depth:.12g}", placement=placement, matrix=matrix, profile=pts, depth=depth, radius=radius)
+        return Prism(key=f"{pkey}/{depth:.12g}", placement=placement, matrix=matrix, profile=pts, depth=depth, radius=radius,
+                     centre=centre)
 
 
 def _elements_with_features(model_file: ifcopenshell.file) -> set[int]:
