@@ -310,6 +310,8 @@ def point_in_ring_2d(point: np.ndarray, ring: np.ndarray, margin: float = 0.0) -
     orientation, concave allowed; even-odd rule) or within ``margin`` of its boundary."""
     x, y = float(point[0]), float(point[1])
     a = np.asarray(ring, dtype=float)
+    if a.shape[0] <= _SMALL_RING:
+        return _point_in_small_ring(x, y, a.tolist(), margin)
     b = np.roll(a, -1, axis=0)
     crosses = ((a[:, 1] > y) != (b[:, 1] > y)) & (
         x < (b[:, 0] - a[:, 0]) * (y - a[:, 1]) / np.where(b[:, 1] != a[:, 1], b[:, 1] - a[:, 1], 1.0) + a[:, 0]
@@ -322,3 +324,33 @@ def point_in_ring_2d(point: np.ndarray, ring: np.ndarray, margin: float = 0.0) -
     t = np.clip(((x - a[:, 0]) * e[:, 0] + (y - a[:, 1]) * e[:, 1]) / np.maximum((e**2).sum(axis=1), 1e-300), 0.0, 1.0)
     d2 = (a[:, 0] + t * e[:, 0] - x) ** 2 + (a[:, 1] + t * e[:, 1] - y) ** 2
     return bool(d2.min() <= margin * margin)
+
+
+#: rings up to this many vertices are tested in plain floats (numpy calls cost more)
+_SMALL_RING = 32
+
+
+def _point_in_small_ring(x: float, y: float, ring: list, margin: float) -> bool:
+    """:func:`point_in_ring_2d` on a list of vertices, the same arithmetic in plain floats
+    (the same answer to the bit)."""
+    k = len(ring)
+    inside = False
+    for i in range(k):
+        ax, ay = ring[i][0], ring[i][1]
+        bx, by = ring[i + 1 - k][0], ring[i + 1 - k][1]
+        if (ay > y) != (by > y) and x < (bx - ax) * (y - ay) / (by - ay if by != ay else 1.0) + ax:
+            inside = not inside
+    if inside:
+        return True
+    if margin <= 0:
+        return False
+    best = math.inf
+    for i in range(k):
+        ax, ay = ring[i][0], ring[i][1]
+        ex, ey = ring[i + 1 - k][0] - ax, ring[i + 1 - k][1] - ay
+        t = ((x - ax) * ex + (y - ay) * ey) / max(ex * ex + ey * ey, 1e-300)
+        t = 0.0 if t < 0.0 else 1.0 if t > 1.0 else t  # (a NaN stays NaN, as np.clip leaves it)
+        d2 = (ax + t * ex - x) ** 2 + (ay + t * ey - y) ** 2
+        if d2 < best or d2 != d2:
+            best = d2
+    return bool(best <= margin * margin)
