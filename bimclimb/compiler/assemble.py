@@ -78,6 +78,20 @@ def _hull_rows(hulls: list) -> list[dict | None]:
     return out
 
 
+def _polygon_rows(polygons: list[np.ndarray]) -> list[list]:
+    """Polygons ``(k, 3)`` as rounded nested lists, every vertex rounded in one call."""
+    if not polygons:
+        return []
+    flat = _r(np.concatenate([np.asarray(p, dtype=float).reshape(-1, 3) for p in polygons]))
+    out = []
+    at = 0
+    for p in polygons:
+        n = len(p)
+        out.append(flat[at:at + n])
+        at += n
+    return out
+
+
 def _cylinder_rows(decompositions: list) -> list[list[dict] | None]:
     """Cylinder decompositions as map rows, every end and radius rounded in one call each."""
     present = [d for d in decompositions if d is not None]
@@ -111,7 +125,11 @@ def assemble(source: Source, walls: list[WallPart], markers: list[MarkerOut], fr
 
     marker_rows = []
     by_wall: dict[int, list[int]] = {}
-    for m in sorted(markers, key=lambda m: (m.spec.dictionary, m.spec.marker_id)):
+    markers = sorted(markers, key=lambda m: (m.spec.dictionary, m.spec.marker_id))
+    # every marker's corners and pose rounded in one call each (thousands of markers)
+    corners = _r(np.array([m.corners for m in markers], dtype=float).reshape(-1, 4, 3))
+    poses = _r(np.array([m.T_world_marker for m in markers], dtype=float).reshape(-1, 4, 4))
+    for k, m in enumerate(markers):
         candidates = wall_ids.get((m.panel_index, m.face_index), [])
         centre = m.corners.mean(axis=0)
         wall_id = candidates[0] if len(candidates) == 1 else next(
@@ -129,11 +147,12 @@ def assemble(source: Source, walls: list[WallPart], markers: list[MarkerOut], fr
                 "name": m.spec.info.name,
                 "ifc_class": m.spec.info.ifc_class,
                 "storey": m.spec.info.storey,
-                "corners": _r(m.corners),
-                "T_world_marker": _r(m.T_world_marker),
+                "corners": corners[k],
+                "T_world_marker": poses[k],
                 "fit_residual": float(np.round(m.residual, 12)),
             }
         )
+    polygons = _polygon_rows([canonical_polygon(w.polygon) for w in walls])
     wall_rows = [
         {
             "id": i,
@@ -143,7 +162,7 @@ def assemble(source: Source, walls: list[WallPart], markers: list[MarkerOut], fr
             "ifc_class": w.info.ifc_class,
             "curtain_wall": w.info.container,
             "storey": w.info.storey,
-            "polygon": _r(canonical_polygon(w.polygon)),
+            "polygon": polygons[i],
             "normal": _unit(w.normal),
             "area": round(w.area, DIGITS),
             "thickness": round(w.thickness, DIGITS),
