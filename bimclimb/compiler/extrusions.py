@@ -172,34 +172,38 @@ def _axis_matrix(content: tuple, scale: float) -> np.ndarray:
 def _profile_points(profile, scale: float) -> tuple[np.ndarray, float | None, str]:
     """(points (k, 2) CCW in metres, circle radius or None, cache key, the points' mean)."""
     cls = profile.is_a()
-    pos = getattr(profile, "Position", None)
+    # attributes by position (see _profile_content); only parameterized profiles have a Position
+    parameterized = cls == "IfcRectangleProfileDef" or cls == "IfcCircleProfileDef"
+    pos = profile.get_argument(_PROFILE_POSITION) if parameterized else None
     P = axis2placement(pos, scale) if pos is not None else np.eye(4)
     if cls == "IfcRectangleProfileDef":
-        hx, hy = 0.5 * profile.XDim * scale, 0.5 * profile.YDim * scale
+        hx, hy = 0.5 * profile.get_argument(3) * scale, 0.5 * profile.get_argument(4) * scale
         if hx <= 0 or hy <= 0:
             raise _Unsupported("empty rectangle")
         pts = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]])
         radius = None
     elif cls == "IfcCircleProfileDef":
-        r = profile.Radius * scale
+        r = profile.get_argument(3) * scale
         if r <= 0:
             raise _Unsupported("empty circle")
         a = np.linspace(0.0, 2 * np.pi, 64, endpoint=False)
         pts = np.c_[r * np.cos(a), r * np.sin(a)]
         radius = r
     elif cls == "IfcArbitraryClosedProfileDef":
-        curve = profile.OuterCurve
-        if curve.is_a("IfcPolyline"):
-            pts = np.array([p.Coordinates[:2] for p in curve.Points], dtype=float) * scale
-        elif curve.is_a("IfcIndexedPolyCurve") and not curve.Segments:
-            pts = np.array([c[:2] for c in curve.Points.CoordList], dtype=float) * scale
+        curve = profile.get_argument(_PROFILE_CURVE)
+        kind = curve.is_a()
+        if kind == "IfcPolyline":
+            pts = np.array([p.get_argument(0)[:2] for p in curve.get_argument(0)], dtype=float) * scale
+        elif kind == "IfcIndexedPolyCurve" and not curve.get_argument(1):
+            pts = np.array([c[:2] for c in curve.get_argument(0).get_argument(0)], dtype=float) * scale
         else:
-            raise _Unsupported(curve.is_a())
-        if pts.shape[0] >= 2 and np.allclose(pts[0], pts[-1]):
+            raise _Unsupported(kind)
+        if pts.shape[0] >= 2 and _allclose2(pts[0].tolist(), pts[-1].tolist()):
             pts = pts[:-1]
         if pts.shape[0] < 3:
             raise _Unsupported("degenerate profile")
-        area2 = float((pts[:, 0] * np.roll(pts[:, 1], -1) - np.roll(pts[:, 0], -1) * pts[:, 1]).sum())
+        x, y = pts[:, 0], pts[:, 1]
+        area2 = float((x * np.concatenate([y[1:], y[:1]]) - np.concatenate([x[1:], x[:1]]) * y).sum())
         if area2 == 0:
             raise _Unsupported("zero-area profile")
         if area2 < 0:
@@ -248,6 +252,11 @@ def _profile_content(profile) -> tuple | None:
         if kind == "IfcIndexedPolyCurve" and not curve.get_argument(1):
             return cls, kind, tuple(curve.get_argument(0).get_argument(0))
     return None
+
+
+def _allclose2(a: list, b: list) -> bool:
+    """``np.allclose(a, b)`` of two 2-vectors, in plain floats (the same arithmetic)."""
+    return all(u == v or abs(u - v) <= 1e-8 + 1e-5 * abs(v) for u, v in zip(a, b))
 
 
 def _simple_polygon(pts: np.ndarray) -> bool:
