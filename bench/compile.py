@@ -8,7 +8,8 @@ Two sets of models with the paper's counts of frames, markers and glass:
   (:func:`bimclimb.samplegen.exporter.exporter_like`: one placement and one profile per
   element, polylines, varied lengths, types through IfcMappedItem), generated here.
 
-Per row: the per-shape cache hit rate (1 - distinct shapes / elements); warm time (in-process
+Per row: the per-shape cache hit rate (``hits``: 1 - distinct shapes / elements) and the
+profile cache's (``prof``: profile entities whose numbers an earlier one had); warm time (in-process
 ``compile_model`` + writing the map, best of ``--repeat`` after one warm-up) beside the
 paper's milliseconds; the same with the fast path off (every element meshed by the kernel,
 the same number of repeats); and the cold time (a fresh ``bimclimb compile`` process, wall
@@ -97,6 +98,24 @@ def hit_rate(path: Path) -> float:
     return 1.0 - len(set(keys)) / len(keys) if keys else 0.0
 
 
+def profile_hit_rate(path: Path) -> float:
+    """Share of the prisms' profile entities whose numbers an earlier profile already had
+    (the fast path's profile cache keyed on content, not entity)."""
+    from bimclimb.compiler.classify import classify
+    from bimclimb.compiler.extrusions import PrismReader
+    from bimclimb.compiler.load import load_model
+    from bimclimb.rules import Rules
+
+    model = load_model(path)
+    reader = PrismReader(model.file, model.unit_scale)
+    for e in classify(model, Rules()).selected:
+        try:
+            reader(model.file.by_id(e.step_id))
+        except Exception:
+            continue
+    return reader.content_hits / len(reader.profiles) if reader.profiles else 0.0
+
+
 def model_path(kind: str, row: int, tmp: Path) -> Path:
     if kind == "samples":
         return ROOT / "samples" / f"table1_{row:02d}.ifc"
@@ -127,7 +146,7 @@ def main() -> int:
         for kind in args.sets.split(","):
             every, high = GOALS[kind]
             print(f"\n[{kind}] goals: >= {every:g}x the paper on every row, >= {high:g}x on rows 6-11")
-            print(f"{'row':>3} {'frames':>6} {'mark':>4} {'glass':>5} {'hits':>5} | {'paper ms':>8} {'warm ms':>8} "
+            print(f"{'row':>3} {'frames':>6} {'mark':>4} {'glass':>5} {'hits':>5} {'prof':>5} | {'paper ms':>8} {'warm ms':>8} "
                   f"{'ratio':>7} {'goal':>6} | {'kernel ms':>9} {'ratio':>6} | {'cold ms':>8} | counts")
             for row in rows:
                 frames, markers, glass, paper_ms = PAPER[row]
@@ -146,7 +165,8 @@ def main() -> int:
                 ok = ratio >= goal and counts_ok
                 if not ok:
                     misses.append(f"{kind} row {row}: {ratio:.1f}x < {goal:g}x" if counts_ok else f"{kind} row {row}: counts")
-                print(f"{row:>3} {frames:>6} {markers:>4} {glass:>5} {hit_rate(path):>5.0%} | {paper_ms:>8.2f} {ours:>8.2f} "
+                print(f"{row:>3} {frames:>6} {markers:>4} {glass:>5} {hit_rate(path):>5.0%} {profile_hit_rate(path):>5.0%} | "
+                      f"{paper_ms:>8.2f} {ours:>8.2f} "
                       f"{ratio:>6.1f}x {'MET' if ok else 'MISSED':>6} | {kern:>9.2f} {paper_ms / kern:>5.1f}x | "
                       f"{cold_ms:>8.1f} | {'ok' if counts_ok else 'WRONG'}")
                 if row == 1 and kind == "samples":

@@ -16,7 +16,8 @@ run, alternating, the same number of repeats each (best kept):
 
 Goals (MET / MISSED; exit status 1 on a miss), on the exporter form: <= 60 us an element
 at every size, flat (the largest size's time per element <= 1.25x the smallest's).
-Printed too: compile / read pass and compile / kernel pass, the per-shape cache hit rate.
+Printed too: compile / read pass and compile / kernel pass, the per-shape cache hit rate
+(``hits``) and the profile cache's (``prof``: profile entities whose numbers an earlier one had).
 
     python bench/facade.py [--sizes 500,2000,5000,20000] [--repeat 3] [--sets exporter,samples]
 """
@@ -99,6 +100,13 @@ def hit_rate(path: Path) -> float:
     return rate(path)
 
 
+def profile_hit_rate(path: Path) -> float:
+    sys.path.insert(0, str(ROOT / "bench"))
+    from compile import profile_hit_rate as rate
+
+    return rate(path)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", default="500,2000,5000,20000")
@@ -112,7 +120,7 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         for kind in args.sets.split(","):
             print(f"\n[{kind}]" + (f" goals: <= {GOAL_US:g} us/element, flat (<= {FLAT:g}x)" if kind == "exporter" else ""))
-            print(f"{'elements':>8} {'hits':>5} | {'read s':>7} {'kernel s':>8} {'compile s':>9} | {'/read':>6} {'/kernel':>7} | "
+            print(f"{'elements':>8} {'hits':>5} {'prof':>5} | {'read s':>7} {'kernel s':>8} {'compile s':>9} | {'/read':>6} {'/kernel':>7} | "
                   f"{'us/element':>10} {'goal':>6} | map")
             per_element = []
             for n in sizes:
@@ -141,7 +149,7 @@ def main() -> int:
                 if kind == "exporter" and not ok:
                     misses.append(f"{kind} {n}: {us:.0f} us/element")
                 goal = ("MET" if ok else "MISSED") if kind == "exporter" else "-"
-                print(f"{n:>8} {hit_rate(path):>5.0%} | {read:>7.3f} {bare:>8.3f} {comp:>9.3f} | {comp / read:>5.1f}x "
+                print(f"{n:>8} {hit_rate(path):>5.0%} {profile_hit_rate(path):>5.0%} | {read:>7.3f} {bare:>8.3f} {comp:>9.3f} | {comp / read:>5.1f}x "
                       f"{comp / bare:>6.2f}x | {us:>10.1f} {goal:>6} | "
                       f"{len(m.walls)} walls, {len(m.markers)} markers, {len(m.frames)} frames")
             if len(per_element) > 1:
