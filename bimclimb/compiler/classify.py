@@ -375,7 +375,8 @@ def _find_markers(model: LoadedModel, rules: Rules, storeys: _StoreyLookup, issu
 
 def _value(prop):
     v = prop.get_argument(_PROP_VALUE)
-    return None if v is None else v.wrappedValue
+    # a defined type (IfcInteger, IfcLabel...) holds its value as its one attribute
+    return None if v is None else v.get_argument(0) if isinstance(v, ifcopenshell.entity_instance) else v
 
 
 def _marker_spec(model: LoadedModel, rules: Rules, el, pset, prop, storeys: _StoreyLookup) -> MarkerSpec:
