@@ -100,11 +100,11 @@ def test_nested_curtain_walls_and_plates_under_assemblies(tmp_path):
     import ifcopenshell.api
 
     f = ifcopenshell.open(str(FACADE))
-    inner = sorted(f.by_type("IfcCurtainWall"), key=lambda e: e.GlobalId)[0]
+    # (both picked before "outer" exists: its random GlobalId must not make it "other")
+    inner, other = sorted(f.by_type("IfcCurtainWall"), key=lambda e: e.GlobalId)[:2]
     outer = ifcopenshell.api.root.create_entity(f, ifc_class="IfcCurtainWall", name="outer")
     ifcopenshell.api.aggregate.assign_object(f, products=[inner], relating_object=outer)
     # move two plates of another curtain wall under an assembly inside it
-    other = sorted(f.by_type("IfcCurtainWall"), key=lambda e: e.GlobalId)[1]
     plates = [p for p in ifcopenshell.util.element.get_decomposition(other) if p.is_a("IfcPlate")][:2]
     assembly = ifcopenshell.api.root.create_entity(f, ifc_class="IfcElementAssembly")
     ifcopenshell.api.aggregate.assign_object(f, products=plates, relating_object=assembly)
