@@ -39,6 +39,8 @@ class Prism:
     profile: np.ndarray
     depth: float
     radius: float | None = None
+    #: the profile's vertex mean (x, y), shared by every prism of the profile; None: computed
+    centre: tuple[float, float] | None = None
 
     @property
     def vertices(self) -> np.ndarray:
@@ -53,8 +55,10 @@ class Prism:
     @property
     def centroid(self) -> np.ndarray:
         """Mean of the vertices, world ``(3,)``."""
-        c = self.profile.mean(axis=0)
-        return self.matrix[:3, :3] @ np.array([c[0], c[1], 0.5 * self.depth]) + self.matrix[:3, 3]
+        cx, cy = self.centre if self.centre is not None else self.profile.mean(axis=0)
+        m = self.matrix
+        z = 0.5 * self.depth
+        return m[:3, 0] * cx + m[:3, 1] * cy + m[:3, 2] * z + m[:3, 3]
 
 
 class _Unsupported(Exception):
@@ -69,6 +73,7 @@ class PlacementResolver:
         self.scale = unit_scale
         self.cache: dict[int, np.ndarray] = {}
         self.axes: dict[int, np.ndarray] = {}
+        self.by_content: dict[tuple, np.ndarray] = {}
 
     def __call__(self, placement) -> np.ndarray:
         if placement is None:
@@ -92,7 +97,13 @@ class PlacementResolver:
         key = p.id()
         hit = self.axes.get(key)
         if hit is None:
-            hit = self.axes[key] = axis2placement(p, self.scale)
+            # exporters write one placement per element, many with equal numbers
+            content = _axis_content(p)
+            hit = self.by_content.get(content)
+            if hit is None:
+                hit = self.by_content[content] = _axis_matrix(content, self.scale)
+                hit.setflags(write=False)
+            self.axes[key] = hit
         return hit
 
 
@@ -116,13 +127,29 @@ def axis2placement(p, scale: float) -> np.ndarray:
     RefDirection), IfcCartesianPoint (Coordinates), IfcDirection (DirectionRatios)."""
     if p is None:
         return np.eye(4)
+    return _axis_matrix(_axis_content(p), scale)
+
+
+def _axis_content(p) -> tuple:
+    """What :func:`axis2placement` reads of ``p``: (class, location, axis or None, reference
+    direction or None), plain tuples."""
     cls = p.is_a()
     location = p.get_argument(0)
     loc = tuple(location.get_argument(0)) if location is not None else (0.0, 0.0, 0.0)
     if cls == "IfcAxis2Placement3D":
         axis, ref = p.get_argument(1), p.get_argument(2)
-        zx, zy, zz = _unit(axis.get_argument(0)) if axis is not None else (0.0, 0.0, 1.0)
-        xx, xy, xz = _unit(ref.get_argument(0)) if ref is not None else (1.0, 0.0, 0.0)
+        return cls, loc, None if axis is None else axis.get_argument(0), None if ref is None else ref.get_argument(0)
+    if cls == "IfcAxis2Placement2D":
+        ref = p.get_argument(1)
+        return cls, loc, None, None if ref is None else ref.get_argument(0)
+    return cls, loc, None, None
+
+
+def _axis_matrix(content: tuple, scale: float) -> np.ndarray:
+    cls, loc, axis, ref = content
+    if cls == "IfcAxis2Placement3D":
+        zx, zy, zz = _unit(axis) if axis is not None else (0.0, 0.0, 1.0)
+        xx, xy, xz = _unit(ref) if ref is not None else (1.0, 0.0, 0.0)
         dot = xx * zx + xy * zy + xz * zz
         if abs(dot) > 1 - 1e-12:  # degenerate RefDirection: fall back to a default X
             xx, xy, xz = (1.0, 0.0, 0.0) if abs(zx) < 0.9 else (0.0, 1.0, 0.0)
@@ -134,8 +161,7 @@ def axis2placement(p, scale: float) -> np.ndarray:
             [[xx, yx, zx, lx * scale], [xy, yy, zy, ly * scale], [xz, yz, zz, lz * scale], [0.0, 0.0, 0.0, 1.0]]
         )
     if cls == "IfcAxis2Placement2D":
-        ref = p.get_argument(1)
-        xx, xy, _ = _unit(tuple(ref.get_argument(0))[:2]) if ref is not None else (1.0, 0.0, 0.0)
+        xx, xy, _ = _unit(tuple(ref)[:2]) if ref is not None else (1.0, 0.0, 0.0)
         m = np.eye(4)
         m[0, 0], m[1, 0], m[0, 1], m[1, 1] = xx, xy, -xy, xx
         m[0, 3], m[1, 3] = loc[0] * scale, loc[1] * scale
@@ -144,36 +170,40 @@ def axis2placement(p, scale: float) -> np.ndarray:
 
 
 def _profile_points(profile, scale: float) -> tuple[np.ndarray, float | None, str]:
-    """(points (k, 2) CCW in metres, circle radius or None, cache key)."""
+    """(points (k, 2) CCW in metres, circle radius or None, cache key, the points' mean)."""
     cls = profile.is_a()
-    pos = getattr(profile, "Position", None)
+    # attributes by position (see _profile_content); only parameterized profiles have a Position
+    parameterized = cls == "IfcRectangleProfileDef" or cls == "IfcCircleProfileDef"
+    pos = profile.get_argument(_PROFILE_POSITION) if parameterized else None
     P = axis2placement(pos, scale) if pos is not None else np.eye(4)
     if cls == "IfcRectangleProfileDef":
-        hx, hy = 0.5 * profile.XDim * scale, 0.5 * profile.YDim * scale
+        hx, hy = 0.5 * profile.get_argument(3) * scale, 0.5 * profile.get_argument(4) * scale
         if hx <= 0 or hy <= 0:
             raise _Unsupported("empty rectangle")
         pts = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]])
         radius = None
     elif cls == "IfcCircleProfileDef":
-        r = profile.Radius * scale
+        r = profile.get_argument(3) * scale
         if r <= 0:
             raise _Unsupported("empty circle")
         a = np.linspace(0.0, 2 * np.pi, 64, endpoint=False)
         pts = np.c_[r * np.cos(a), r * np.sin(a)]
         radius = r
     elif cls == "IfcArbitraryClosedProfileDef":
-        curve = profile.OuterCurve
-        if curve.is_a("IfcPolyline"):
-            pts = np.array([p.Coordinates[:2] for p in curve.Points], dtype=float) * scale
-        elif curve.is_a("IfcIndexedPolyCurve") and not curve.Segments:
-            pts = np.array([c[:2] for c in curve.Points.CoordList], dtype=float) * scale
+        curve = profile.get_argument(_PROFILE_CURVE)
+        kind = curve.is_a()
+        if kind == "IfcPolyline":
+            pts = np.array([p.get_argument(0)[:2] for p in curve.get_argument(0)], dtype=float) * scale
+        elif kind == "IfcIndexedPolyCurve" and not curve.get_argument(1):
+            pts = np.array([c[:2] for c in curve.get_argument(0).get_argument(0)], dtype=float) * scale
         else:
-            raise _Unsupported(curve.is_a())
-        if pts.shape[0] >= 2 and np.allclose(pts[0], pts[-1]):
+            raise _Unsupported(kind)
+        if pts.shape[0] >= 2 and _allclose2(pts[0].tolist(), pts[-1].tolist()):
             pts = pts[:-1]
         if pts.shape[0] < 3:
             raise _Unsupported("degenerate profile")
-        area2 = float((pts[:, 0] * np.roll(pts[:, 1], -1) - np.roll(pts[:, 0], -1) * pts[:, 1]).sum())
+        x, y = pts[:, 0], pts[:, 1]
+        area2 = float((x * np.concatenate([y[1:], y[:1]]) - np.concatenate([x[1:], x[:1]]) * y).sum())
         if area2 == 0:
             raise _Unsupported("zero-area profile")
         if area2 < 0:
@@ -188,13 +218,64 @@ def _profile_points(profile, scale: float) -> tuple[np.ndarray, float | None, st
         pts = drop_collinear(pts)  # as the mesh path merges collinear side faces
     # keyed by value, so equal profiles of distinct entities share their analysis
     key = hashlib.blake2b(np.round(pts, 12).tobytes() + repr(radius).encode(), digest_size=12).hexdigest()
-    return pts, radius, key
+    pts.setflags(write=False)  # shared by every prism of equal profile
+    return pts, radius, key, tuple(float(v) for v in pts.mean(axis=0))
+
+
+# attribute positions: IfcParameterizedProfileDef (ProfileType, ProfileName, Position, ...),
+# IfcRectangleProfileDef (..., XDim, YDim), IfcCircleProfileDef (..., Radius),
+# IfcArbitraryClosedProfileDef (ProfileType, ProfileName, OuterCurve), IfcPolyline (Points),
+# IfcIndexedPolyCurve (Points, Segments), IfcCartesianPointList (CoordList); the same in
+# IFC2X3, IFC4 and IFC4X3
+_PROFILE_POSITION, _PROFILE_CURVE = 2, 2
+
+
+def _profile_content(profile) -> tuple | None:
+    """Everything :func:`_profile_points` reads from ``profile``, as a hashable tuple
+    (equal tuples, equal results), or None when the profile is of another kind."""
+    cls = profile.is_a()
+    if cls == "IfcRectangleProfileDef" or cls == "IfcCircleProfileDef":
+        pos = profile.get_argument(_PROFILE_POSITION)
+        if pos is not None:
+            if pos.is_a() != "IfcAxis2Placement2D":
+                return None
+            loc, ref = pos.get_argument(0), pos.get_argument(1)
+            pos = (None if loc is None else loc.get_argument(0), None if ref is None else ref.get_argument(0))
+        if cls == "IfcCircleProfileDef":
+            return cls, pos, profile.get_argument(3)
+        return cls, pos, profile.get_argument(3), profile.get_argument(4)
+    if cls == "IfcArbitraryClosedProfileDef":
+        curve = profile.get_argument(_PROFILE_CURVE)
+        kind = curve.is_a()
+        if kind == "IfcPolyline":
+            return cls, kind, tuple(p.get_argument(0) for p in curve.get_argument(0))
+        if kind == "IfcIndexedPolyCurve" and not curve.get_argument(1):
+            return cls, kind, tuple(curve.get_argument(0).get_argument(0))
+    return None
+
+
+def _allclose2(a: list, b: list) -> bool:
+    """``np.allclose(a, b)`` of two 2-vectors, in plain floats (the same arithmetic)."""
+    return all(u == v or abs(u - v) <= 1e-8 + 1e-5 * abs(v) for u, v in zip(a, b))
 
 
 def _simple_polygon(pts: np.ndarray) -> bool:
     import shapely
 
     return bool(shapely.Polygon(pts).is_valid)
+
+
+def _cto3d_content(op) -> tuple:
+    """What :func:`_cto3d` reads of ``op`` (an IfcCartesianTransformationOperator3D: Axis1,
+    Axis2, LocalOrigin, Scale, Axis3), hashable."""
+    def ratios(d):
+        return None if d is None else d.get_argument(0)
+
+    if op.is_a() != "IfcCartesianTransformationOperator3D":
+        raise _Unsupported(op.is_a())
+    origin = op.get_argument(2)
+    return (op.is_a(), ratios(op.get_argument(0)), ratios(op.get_argument(1)),
+            None if origin is None else origin.get_argument(0), op.get_argument(3), ratios(op.get_argument(4)))
 
 
 def _cto3d(op, scale: float) -> np.ndarray:
@@ -231,16 +312,24 @@ class PrismReader:
         self.scale = unit_scale
         self.placements = PlacementResolver(unit_scale)
         self.profiles: dict[int, tuple] = {}
+        self.by_content: dict[tuple, tuple | Exception] = {}
+        self.content_hits = 0
         self.mapped: dict[int, tuple] = {}
+        self.sources: dict[int, tuple] = {}
+        self.operators: dict[tuple, np.ndarray] = {}
         self.directions: dict[int, tuple] = {}
         self.with_features = _elements_with_features(model_file)
 
     def _body_item(self, product):
-        reps = [r for r in product.get_argument(_PRODUCT_SHAPE).get_argument(_SHAPE_REPRESENTATIONS)
-                if r.get_argument(_REP_IDENTIFIER) == "Body" and r.get_argument(_REP_ITEMS)]
-        if len(reps) != 1:
+        bodies = []
+        for r in product.get_argument(_PRODUCT_SHAPE).get_argument(_SHAPE_REPRESENTATIONS):
+            if r.get_argument(_REP_IDENTIFIER) == "Body":
+                items = r.get_argument(_REP_ITEMS)
+                if items:
+                    bodies.append(items)
+        if len(bodies) != 1:
             raise _Unsupported("not one body representation")
-        items = reps[0].get_argument(_REP_ITEMS)
+        items = bodies[0]
         if len(items) != 1:
             raise _Unsupported("body is not one item")
         item = items[0]
@@ -249,24 +338,49 @@ class PrismReader:
         key = item.id()
         hit = self.mapped.get(key)
         if hit is None:
-            source = item.MappingSource
-            inner = source.MappedRepresentation
-            if len(inner.Items) != 1:
+            # IfcMappedItem (MappingSource, MappingTarget); IfcRepresentationMap
+            # (MappingOrigin, MappedRepresentation): one source per type, read once
+            source = item.get_argument(0)
+            inner_item, origin = self._source(source)
+            target = item.get_argument(1)
+            content = _cto3d_content(target)
+            op = self.operators.get(content)
+            if op is None:
+                op = self.operators[content] = _cto3d(target, self.scale)
+            hit = self.mapped[key] = (inner_item, op @ origin)
+        return hit
+
+    def _source(self, source) -> tuple:
+        key = source.id()
+        hit = self.sources.get(key)
+        if hit is None:
+            inner = source.get_argument(1)
+            items = inner.get_argument(_REP_ITEMS)
+            if len(items) != 1:
                 raise _Unsupported("mapped body is not one item")
-            origin = source.MappingOrigin
+            origin = source.get_argument(0)
             if not origin.is_a("IfcAxis2Placement3D"):
                 raise _Unsupported("2D mapping origin")
-            hit = self.mapped[key] = (inner.Items[0], _cto3d(item.MappingTarget, self.scale) @ axis2placement(origin, self.scale))
+            hit = self.sources[key] = (items[0], self.placements.axis(origin))
         return hit
 
     def _profile(self, profile):
         key = profile.id()
         hit = self.profiles.get(key)
         if hit is None:
-            try:
-                hit = _profile_points(profile, self.scale)
-            except _Unsupported as exc:
-                hit = exc
+            # exporters write one profile entity per element but few distinct profiles:
+            # the points are cached on the profile's numbers, not only on its entity
+            content = _profile_content(profile)
+            hit = self.by_content.get(content) if content is not None else None
+            if hit is None:
+                try:
+                    hit = _profile_points(profile, self.scale)
+                except _Unsupported as exc:
+                    hit = exc
+                if content is not None:
+                    self.by_content[content] = hit
+            else:
+                self.content_hits += 1
             self.profiles[key] = hit
         if isinstance(hit, Exception):
             raise hit
@@ -288,11 +402,12 @@ class PrismReader:
         depth = float(item.get_argument(_SOLID_DEPTH)) * self.scale
         if depth <= 0:
             raise _Unsupported("zero depth")
-        pts, radius, pkey = self._profile(item.get_argument(_SOLID_AREA))
+        pts, radius, pkey, centre = self._profile(item.get_argument(_SOLID_AREA))
         placement = self.placements(product.get_argument(_PRODUCT_PLACEMENT))
         solid = self.placements.axis(item.get_argument(_SOLID_POSITION))
         matrix = placement @ solid if mapped is None else placement @ mapped @ solid
-        return Prism(key=f"{pkey}/{depth:.12g}", placement=placement, matrix=matrix, profile=pts, depth=depth, radius=radius)
+        return Prism(key=f"{pkey}/{depth:.12g}", placement=placement, matrix=matrix, profile=pts, depth=depth, radius=radius,
+                     centre=centre)
 
 
 def _elements_with_features(model_file: ifcopenshell.file) -> set[int]:
