@@ -68,19 +68,40 @@ def element_shapes(
     unit_scale: float,
     progress: Callable[[int], None] | None = None,
     fast_path: bool = True,
+    enclosing: frozenset[str] | set[str] = frozenset(),
 ) -> tuple[dict[str, Shape], list[Issue]]:
-    """Shapes of ``elements`` keyed by GlobalId, and an issue for each one that has none."""
+    """Shapes of ``elements`` keyed by GlobalId, and an issue for each one that has none.
+
+    Elements whose GlobalId is in ``enclosing`` (obstacles: any shape enclosing them will
+    do) and whose body is a boolean DIFFERENCE get their first operand's shape, with an
+    ``envelope-conservative`` issue (:mod:`.solids`): no boolean is evaluated."""
     shapes: dict[str, Shape] = dict(read_prisms(model_file, elements, unit_scale)) if fast_path else {}
+    issues: list[Issue] = []
+    if enclosing:
+        from .solids import difference_shapes
+
+        cut = [e for e in elements if e.guid in enclosing and e.guid not in shapes]
+        if cut:
+            found, issues = difference_shapes(model_file, _typed(model_file, cut), unit_scale, fast_path)
+            shapes.update(found)
     if progress is not None and shapes:
         progress(len(shapes))
     rest = [e for e in elements if e.guid not in shapes]
     offset = len(shapes)
-    meshes, issues = mesh_elements(
+    meshes, mesh_issues = mesh_elements(
         model_file, rest, unit_scale, None if progress is None else (lambda n: progress(offset + n))
     )
+    issues += mesh_issues
     shapes.update(meshes)
     issues += refuse_out_of_range(shapes, elements)
     return shapes, issues
+
+
+def _typed(model_file: ifcopenshell.file, elements: Sequence[ElementInfo]) -> list[ElementInfo]:
+    """The elements the geometry kernel may see (see :class:`_TypeGuard`); the others are
+    left to :func:`mesh_elements`, which reports them."""
+    guard = _TypeGuard()
+    return [e for e in elements if guard(model_file.by_id(e.step_id)) is None]
 
 
 def refuse_out_of_range(shapes: dict[str, Shape], elements: Sequence[ElementInfo]) -> list[Issue]:

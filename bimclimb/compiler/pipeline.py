@@ -161,8 +161,10 @@ def extract(
         progress(name, 0, total)
         return lambda done: progress(name, done, total)
 
+    obstacles = {e.guid for e in cls.frames + cls.envelopes} - {e.guid for e in cls.panels + cls.body_walls} - {m.info.guid for m in cls.markers}
     shapes, geo_issues = element_shapes(model.file, cls.selected, model.unit_scale,
-                                        stage("geometry", len(cls.selected)), fast_path=fast_path)
+                                        stage("geometry", len(cls.selected)), fast_path=fast_path,
+                                        enclosing=obstacles)
     issues += geo_issues
     clock.lap("geometry")
     panel_faces, wall_issues = extract_panel_faces(cls.panels + cls.body_walls, shapes, LargeFaceFinder())
