@@ -72,17 +72,18 @@ def element_shapes(
 ) -> tuple[dict[str, Shape], list[Issue]]:
     """Shapes of ``elements`` keyed by GlobalId, and an issue for each one that has none.
 
-    Elements whose GlobalId is in ``enclosing`` (obstacles: any shape enclosing them will
-    do) and whose body is a boolean DIFFERENCE get their first operand's shape, with an
-    ``envelope-conservative`` issue (:mod:`.solids`): no boolean is evaluated."""
+    Elements whose GlobalId is in ``enclosing`` (obstacles: only their convex hull counts)
+    are also read as prisms when any profile is extruded, and when their body is a boolean
+    DIFFERENCE get their first operand's shape, with an ``envelope-conservative`` issue
+    (:mod:`.solids`): no boolean is evaluated."""
     shapes: dict[str, Shape] = dict(read_prisms(model_file, elements, unit_scale)) if fast_path else {}
     issues: list[Issue] = []
     if enclosing:
-        from .solids import difference_shapes
+        from .solids import obstacle_shapes
 
         cut = [e for e in elements if e.guid in enclosing and e.guid not in shapes]
         if cut:
-            found, issues = difference_shapes(model_file, _typed(model_file, cut), unit_scale, fast_path)
+            found, issues = obstacle_shapes(model_file, _typed(model_file, cut), unit_scale, fast_path)
             shapes.update(found)
     if progress is not None and shapes:
         progress(len(shapes))

@@ -43,7 +43,35 @@ def first_operand(item) -> tuple[object, int]:
 
 
 class _OperandReader(PrismReader):
-    """A :class:`PrismReader` that reads the body's first operand (below every DIFFERENCE)."""
+    """A :class:`PrismReader` that reads the body's first operand (below every DIFFERENCE),
+    and any profile the fast path does not read (hollow, L, I with fillets, profiles with
+    voids...) as the convex hull of the kernel's own tessellation of that profile, meshed
+    once per profile: an obstacle's cylinder, hull and decomposition depend on its convex
+    hull only, which is then the kernel's to rounding."""
+
+    def __init__(self, model_file, unit_scale, settings, kernel: str):
+        super().__init__(model_file, unit_scale)
+        self.settings = settings
+        self.kernel = kernel
+        self.outlines: dict[int, tuple | Exception] = {}
+        self.item = None
+
+    def _profile(self, profile):
+        try:
+            return PrismReader._profile(self, profile)
+        except Exception:  # noqa: BLE001 - not one of the fast path's profiles
+            pass
+        key = profile.id()
+        hit = self.outlines.get(key)
+        if hit is None:
+            try:
+                hit = _outline(profile, self.item, self.scale, self.settings, self.kernel)
+            except Exception as exc:  # noqa: BLE001 - the element goes to the kernel
+                hit = exc
+            self.outlines[key] = hit
+        if isinstance(hit, Exception):
+            raise hit
+        return hit
 
     def body(self, product) -> tuple[object, np.ndarray | None, int]:
         """``(base item, T_element_mapped or None, cuts)`` of ``product``'s one Body item."""
@@ -53,10 +81,11 @@ class _OperandReader(PrismReader):
 
     def _body_item(self, product):
         base, mapped, _ = self.body(product)
+        self.item = base  # the extrusion whose profile :meth:`_profile` reads next
         return base, mapped
 
 
-def difference_shapes(
+def obstacle_shapes(
     model_file: ifcopenshell.file,
     elements: Sequence[ElementInfo],
     unit_scale: float,
@@ -64,19 +93,19 @@ def difference_shapes(
     settings=None,
     kernel: str | None = None,
 ) -> tuple[dict[str, object], list[Issue]]:
-    """Conservative shapes (a :class:`~.extrusions.Prism` or a
-    :class:`~.geometry.Mesh`) of every element of ``elements`` whose one Body item is a
-    boolean DIFFERENCE chain, keyed by GlobalId, and one ``envelope-conservative`` issue for
-    each.  ``fast_path=False`` meshes every first operand with the kernel (the reference the
+    """Shapes of the obstacles ``elements`` that the fast path left to the kernel, keyed by
+    GlobalId: a :class:`~.extrusions.Prism` of any right extrusion (every profile, by its
+    outline), and for a body that is a boolean DIFFERENCE chain its first operand's shape
+    (a prism or the operand's mesh) with one ``envelope-conservative`` issue each.  ``fast_path=False`` meshes every first operand with the kernel (the reference the
     prisms are tested against).  Elements this cannot treat are left out (the kernel meshes
     their true body)."""
     from .geometry import KERNEL, Mesh, _has_area, settings as kernel_settings
 
-    reader = _OperandReader(model_file, unit_scale)
+    s = settings or kernel_settings()
+    reader = _OperandReader(model_file, unit_scale, s, kernel or KERNEL)
     out: dict[str, object] = {}
     issues: list[Issue] = []
     meshed: dict[int, tuple[np.ndarray, np.ndarray] | None] = {}
-    s = settings or kernel_settings()
     for e in elements:
         product = model_file.by_id(e.step_id)
         try:
@@ -85,7 +114,7 @@ def difference_shapes(
             base, mapped, cuts = reader.body(product)
         except Exception:  # noqa: BLE001 - anything odd goes to the kernel as before
             continue
-        if cuts == 0 or base is None or not base.is_a("IfcRepresentationItem"):
+        if base is None or not base.is_a("IfcRepresentationItem"):
             continue
         shape = None
         if fast_path:
@@ -93,6 +122,8 @@ def difference_shapes(
                 shape = reader(product)
             except Exception:  # noqa: BLE001 - not a right extrusion: mesh the operand
                 shape = None
+        if shape is None and cuts == 0:
+            continue  # the kernel meshes the element itself
         if shape is None:
             key = base.id()
             if key not in meshed:
@@ -110,10 +141,51 @@ def difference_shapes(
             matrix = placement if mapped is None else placement @ mapped
             shape = Mesh(f"operand#{key}", v, fc, matrix, placement)
         out[e.guid] = shape
-        issues.append(Issue(e.guid, e.ifc_class,
-                            f"obstacle of the uncut member: {cuts} boolean difference{'s' if cuts > 1 else ''} "
-                            "not subtracted (the envelope encloses the element, conservatively)", CONSERVATIVE))
+        if cuts:
+            issues.append(Issue(e.guid, e.ifc_class,
+                                f"obstacle of the uncut member: {cuts} boolean difference{'s' if cuts > 1 else ''} "
+                                "not subtracted (the envelope encloses the element, conservatively)", CONSERVATIVE))
     return out, issues
+
+
+def _outline(profile, solid, scale: float, s, kernel: str) -> tuple[np.ndarray, float | None, str]:
+    """``(points (k, 2) CCW, circle radius or None, key)`` of the profile of the extrusion
+    ``solid``: a circle's (hollow or not) 64-gon and radius, as the fast path gives a circle;
+    any other profile the convex hull of one end cap of the kernel's mesh of ``solid``
+    (the kernel tessellates the profile's curves the same way whatever the depth, so every
+    extrusion of the profile has that hull)."""
+    import hashlib
+
+    from scipy.spatial import ConvexHull
+
+    from .extrusions import axis2placement
+
+    if profile.is_a("IfcCircleProfileDef"):
+        r = float(profile.Radius) * scale
+        if not r > 0:
+            raise ValueError("empty circle")
+        a = np.linspace(0.0, 2 * np.pi, 64, endpoint=False)
+        pts = np.c_[r * np.cos(a), r * np.sin(a)]
+        pos = profile.Position
+        if pos is not None:
+            P = axis2placement(pos, scale)
+            pts = pts @ P[:2, :2].T + P[:2, 3]
+        radius: float | None = r
+    else:
+        hit = _mesh_item(solid, s, kernel)
+        if hit is None:
+            raise ValueError("extrusion not meshed")
+        T = axis2placement(solid.Position, scale) if solid.Position is not None else np.eye(4)
+        v = (hit[0] - T[:3, 3]) @ T[:3, :3]  # in the profile's frame (z along the extrusion)
+        depth = float(solid.Depth) * scale
+        cap = np.abs(v[:, 2]) <= 1e-9 * max(1.0, depth)
+        if cap.sum() < 3 or not (np.abs(v[~cap, 2] - depth) <= 1e-9 * max(1.0, depth)).all():
+            raise ValueError("not a right extrusion of its profile")
+        uv = v[cap, :2]
+        pts = uv[ConvexHull(uv).vertices]  # counter-clockwise
+        radius = None
+    key = hashlib.blake2b(np.round(pts, 12).tobytes() + repr(radius).encode(), digest_size=12).hexdigest()
+    return pts, radius, key
 
 
 def _mesh_item(item, s, kernel: str) -> tuple[np.ndarray, np.ndarray] | None:
@@ -129,4 +201,4 @@ def _mesh_item(item, s, kernel: str) -> tuple[np.ndarray, np.ndarray] | None:
     return v, fc
 
 
-__all__ = ["CONSERVATIVE", "Prism", "difference_shapes", "first_operand"]
+__all__ = ["CONSERVATIVE", "Prism", "obstacle_shapes", "first_operand"]
