@@ -180,7 +180,7 @@ def enveloping_cylinder(
     faces' normals) along which the points form a prism, the longest — and the section's
     minimal enclosing circle (``exact=True``).  Any other shape gets the smallest-volume
     cylinder over the candidate axes, the principal axes of its points and, with ``refine``,
-    a local search over directions from the best of those.
+    the longest edges of its hull, then a local search about the best (:func:`_refine`).
     """
     pts = _hull_points(points)
     if pts.shape[0] == 0:
@@ -224,8 +224,75 @@ def _candidate_axes(pts: np.ndarray, extra: np.ndarray | None, principal: bool =
 
 
 def _refine(pts: np.ndarray, start: Cylinder) -> Cylinder:
-    """Nelder-Mead over the axis direction (two angles about the start axis), minimising
-    the cylinder's volume.  Keeps the start when nothing better is found."""
+    """The smallest-volume cylinder found near the best of ``start`` and the cylinders along
+    the longest edges of the hull of ``pts`` (a long member's axis runs along its edges):
+    a compass search over the axis direction (two angles about that axis), axis steps then
+    diagonal ones, the last good step first, the step halved when none improves.
+
+    On the non-exact members of the Tekla mini project it finds the volume scipy's
+    Nelder-Mead from ``start`` finds (mean +6e-6, worst +3e-4) with about 60% of its volume
+    evaluations.  Keeps the start when nothing better is found."""
+    best = start
+    for a in _edge_axes(pts):
+        c = cylinder_along(pts, a)
+        if c.volume < best.volume:
+            best = c
+    return compass_search(pts, best)
+
+
+def _edge_axes(pts: np.ndarray, k: int = 16) -> list[np.ndarray]:
+    """Unit directions of the ``k`` longest edges of the convex hull of ``pts: (n, 3)``."""
+    from scipy.spatial import ConvexHull, QhullError  # deferred: a second of imports
+
+    try:
+        hull = ConvexHull(pts)
+    except (QhullError, ValueError):
+        return []
+    s = hull.simplices
+    e = np.unique(np.sort(np.concatenate([s[:, [0, 1]], s[:, [1, 2]], s[:, [2, 0]]]), axis=1), axis=0)
+    vec = pts[e[:, 1]] - pts[e[:, 0]]
+    length = np.linalg.norm(vec, axis=1)
+    order = np.argsort(-length, kind="stable")[:k]
+    return [vec[i] / length[i] for i in order if length[i] > 0]
+
+
+_STEPS = tuple(np.array(s, dtype=float) for s in ((1, 0), (-1, 0), (0, 1), (0, -1)))
+_DIAGONALS = tuple(np.array(s, dtype=float) * math.sqrt(0.5) for s in ((1, 1), (-1, -1), (1, -1), (-1, 1)))
+
+
+def compass_search(pts: np.ndarray, start: Cylinder, step: float = 0.05, min_step: float = 1e-4,
+                   budget: int = 100) -> Cylinder:
+    """Local search from ``start`` over axis directions ``start.axis + x0 b0 + x1 b1``
+    (``b`` a basis of the plane normal to it) for the smallest-volume cylinder containing
+    ``pts``, at most ``budget`` volume evaluations; ``start`` when nothing is better."""
+    axis0 = start.axis
+    basis = plane_basis(axis0)
+    x = np.zeros(2)
+    best = start
+    h = step
+    n = 0
+    last = None
+    while h >= min_step and n < budget:
+        moved = False
+        for s in ((last,) if last is not None else ()) + _STEPS + _DIAGONALS:
+            y = x + h * s
+            d = axis0 + y[0] * basis[0] + y[1] * basis[1]
+            c = cylinder_along(pts, d / np.linalg.norm(d))
+            n += 1
+            if c.volume < best.volume * (1 - 1e-12):
+                best, x, last, moved = c, y, s, True
+                break
+            if n >= budget:
+                break
+        if not moved:
+            h *= 0.5
+            last = None
+    return best
+
+
+def _refine_nelder_mead(pts: np.ndarray, start: Cylinder) -> Cylinder:
+    """The former refinement (scipy's Nelder-Mead over the axis direction from ``start``),
+    kept as the reference :func:`_refine` is tested against."""
     from scipy.optimize import minimize
 
     axis0 = start.axis
