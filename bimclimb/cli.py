@@ -87,9 +87,11 @@ def main() -> None:
 @click.option("--allow-empty", is_flag=True, help="write a map even when no climbable panel is found")
 @click.option("--report", "report_path", type=click.Path(path_type=Path, dir_okay=False),
               help="write counts, warnings and stage times as JSON")
+@click.option("--jobs", type=click.IntRange(min=1), default=None, metavar="N",
+              help="worker processes for the per-element stages (default: the cores available); same map")
 @click.option("-q", "--quiet", is_flag=True, help="no summary on stderr")
 def compile_cmd(model, output, rules_path, panels_under, wall_sel, frame_sel, env_sel, ignore_sel,
-                mcap_path, allow_empty, report_path, quiet):
+                mcap_path, allow_empty, report_path, jobs, quiet):
     """Compile an IFC MODEL into a climbing map (walls, markers, frames)."""
     from .compiler.pipeline import compile_model
     from .io import write_atomic, write_map
@@ -117,7 +119,7 @@ def compile_cmd(model, output, rules_path, panels_under, wall_sel, frame_sel, en
 
     progress = StageProgress(sys.stderr) if not quiet and sys.stderr.isatty() else None
     try:
-        result = compile_model(model, rules, allow_empty=allow_empty, progress=progress, start_time=t0)
+        result = compile_model(model, rules, allow_empty=allow_empty, progress=progress, start_time=t0, jobs=jobs)
     finally:
         if progress is not None:
             progress.close()

@@ -23,7 +23,7 @@ import ifcopenshell.geom
 import numpy as np
 
 from .classify import ElementInfo, Issue
-from .extrusions import PlacementResolver, Prism, read_prisms
+from .extrusions import PlacementResolver, Prism
 
 KERNEL = "hybrid-cgal-simple-opencascade"
 
@@ -69,14 +69,21 @@ def element_shapes(
     progress: Callable[[int], None] | None = None,
     fast_path: bool = True,
     enclosing: frozenset[str] | set[str] = frozenset(),
+    jobs: int = 1,
 ) -> tuple[dict[str, Shape], list[Issue]]:
     """Shapes of ``elements`` keyed by GlobalId, and an issue for each one that has none.
 
     Elements whose GlobalId is in ``enclosing`` (obstacles: only their convex hull counts)
     are also read as prisms when any profile is extruded, and when their body is a boolean
     DIFFERENCE get their first operand's shape, with an ``envelope-conservative`` issue
-    (:mod:`.solids`): no boolean is evaluated."""
-    shapes: dict[str, Shape] = dict(read_prisms(model_file, elements, unit_scale)) if fast_path else {}
+    (:mod:`.solids`): no boolean is evaluated.  ``jobs``: worker processes for the fast
+    path and kernel threads (:mod:`.parallel`; the same shapes as one job)."""
+    if fast_path:
+        from .parallel import read_prisms as read_parallel
+
+        shapes: dict[str, Shape] = dict(read_parallel(model_file, elements, unit_scale, jobs))
+    else:
+        shapes = {}
     issues: list[Issue] = []
     if enclosing:
         from .solids import obstacle_shapes
@@ -90,7 +97,7 @@ def element_shapes(
     rest = [e for e in elements if e.guid not in shapes]
     offset = len(shapes)
     meshes, mesh_issues = mesh_elements(
-        model_file, rest, unit_scale, None if progress is None else (lambda n: progress(offset + n))
+        model_file, rest, unit_scale, None if progress is None else (lambda n: progress(offset + n)), jobs
     )
     issues += mesh_issues
     shapes.update(meshes)
@@ -151,8 +158,10 @@ def mesh_elements(
     elements: Sequence[ElementInfo],
     unit_scale: float = 1.0,
     progress: Callable[[int], None] | None = None,
+    jobs: int = 1,
 ) -> tuple[dict[str, Mesh], list[Issue]]:
-    """Kernel meshes of ``elements`` keyed by GlobalId, and an issue for each that has none."""
+    """Kernel meshes of ``elements`` keyed by GlobalId (in the order of ``elements``), and an
+    issue for each that has none; ``jobs`` kernel threads."""
     meshes: dict[str, Mesh] = {}
     issues: list[Issue] = []
     if not elements:
@@ -166,14 +175,15 @@ def mesh_elements(
         else:
             issues.append(Issue(e.guid, e.ifc_class, f"geometry failed: invalid IFC ({why})", "geometry-failed"))
     if len(kept) < len(elements):
-        found, more = mesh_elements(model_file, kept, unit_scale, progress)
+        found, more = mesh_elements(model_file, kept, unit_scale, progress, jobs)
         return found, issues + more
     products = [model_file.by_id(e.step_id) for e in elements]
     by_guid = {p.GlobalId: p for p in products}
     placements = PlacementResolver(unit_scale)
     cache: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     log_before = ifcopenshell.get_log() if hasattr(ifcopenshell, "get_log") else ""
-    it = ifcopenshell.geom.iterator(settings(), model_file, 1, include=products, geometry_library=KERNEL)
+    threads = max(1, min(int(jobs), len(products) // 50))  # a thread per 50 products at least
+    it = ifcopenshell.geom.iterator(settings(), model_file, threads, include=products, geometry_library=KERNEL)
     done = 0
     if it.initialize():
         while True:
@@ -200,6 +210,8 @@ def mesh_elements(
     log = ifcopenshell.get_log() if hasattr(ifcopenshell, "get_log") else ""
     if log.startswith(log_before):
         log = log[len(log_before):]
+    if threads > 1:  # threads finish in any order: give the input order back
+        meshes = {e.guid: meshes[e.guid] for e in elements if e.guid in meshes}
     for e in elements:
         if e.guid not in meshes:
             reason = _log_reason(log, e) or "the geometry kernel produced no solid (empty or degenerate shape)"

@@ -18,7 +18,7 @@ from ..report import CompileReport, Warning_, plural
 from ..rules import Rules
 from .assemble import assemble
 from .classify import Issue, classify
-from .frames import extract_frames
+from .parallel import extract_frames
 from .geometry import element_shapes, placement_origins
 from .load import load_model
 from .markers import extract_markers
@@ -50,6 +50,7 @@ def compile_model(
     start_time: float | None = None,
     fast_path: bool = True,
     output: str | Path | None = None,
+    jobs: int | None = 1,
 ) -> CompileResult:
     """Compile the IFC file at ``path`` into a climbing map; with ``output``, also write the
     map there (atomically, as ``bimclimb compile -o`` does).
@@ -60,9 +61,15 @@ def compile_model(
     
     ``progress(stage, done, total)`` is called as the long stages (geometry, frames) go,
     element by element (:class:`bimclimb.progress.StageProgress` draws it on a terminal).
+
+    ``jobs``: worker processes (and kernel threads) for the per-element stages; None or 0:
+    every available core.  Any number gives the same map, byte for byte
+    (:mod:`.parallel`); models of a few hundred elements stay in-process.
     """
+    from .parallel import resolve_jobs
+
     with _gc_paused():
-        result = _compile(path, rules or Rules(), allow_empty, progress, start_time, fast_path)
+        result = _compile(path, rules or Rules(), allow_empty, progress, start_time, fast_path, resolve_jobs(jobs))
     if output is not None:
         from ..io import write_map
 
@@ -84,7 +91,7 @@ def _gc_paused():
             gc.enable()
 
 
-def _compile(path, rules: Rules, allow_empty: bool, progress, start_time, fast_path: bool) -> CompileResult:
+def _compile(path, rules: Rules, allow_empty: bool, progress, start_time, fast_path: bool, jobs: int = 1) -> CompileResult:
     t0 = start_time if start_time is not None else time.perf_counter()
     clock = _Clock(last=t0)
     model = load_model(path)
@@ -99,7 +106,7 @@ def _compile(path, rules: Rules, allow_empty: bool, progress, start_time, fast_p
             "--rules or --panels-under/--walls select others); pass --allow-empty to write a map without walls"
         )
     total = len(cls.selected)
-    ex = extract(model, cls, rules, fast_path, progress, clock)
+    ex = extract(model, cls, rules, fast_path, progress, clock, jobs)
     issues += ex.issues
     walls, markers = ex.walls, ex.markers
     if not walls and not allow_empty:
@@ -150,7 +157,7 @@ class Extraction:
 
 def extract(
     model, cls, rules: Rules, fast_path: bool = True, progress: Callable[[str, int, int], None] | None = None,
-    clock: _Clock | None = None,
+    clock: _Clock | None = None, jobs: int = 1,
 ) -> Extraction:
     """Geometry, walls, markers, frames and the climbable faces of a classified model."""
     clock = clock or _Clock()
@@ -164,7 +171,7 @@ def extract(
     obstacles = {e.guid for e in cls.frames + cls.envelopes} - {e.guid for e in cls.panels + cls.body_walls} - {m.info.guid for m in cls.markers}
     shapes, geo_issues = element_shapes(model.file, cls.selected, model.unit_scale,
                                         stage("geometry", len(cls.selected)), fast_path=fast_path,
-                                        enclosing=obstacles)
+                                        enclosing=obstacles, jobs=jobs)
     issues += geo_issues
     clock.lap("geometry")
     panel_faces, wall_issues = extract_panel_faces(cls.panels + cls.body_walls, shapes, LargeFaceFinder())
@@ -174,9 +181,9 @@ def extract(
     issues += marker_issues
     clock.lap("markers")
     tick = stage("frames", len(cls.frames) + len(cls.envelopes))
-    frames, frame_issues = extract_frames(cls.frames, "frame", shapes, tick)
+    frames, frame_issues = extract_frames(cls.frames, "frame", shapes, tick, jobs)
     envelopes, env_issues = extract_frames(cls.envelopes, "envelope", shapes,
-                                           None if tick is None else (lambda n: tick(len(cls.frames) + n)))
+                                           None if tick is None else (lambda n: tick(len(cls.frames) + n)), jobs)
     issues += frame_issues + env_issues
     clock.lap("frames")
     if rules.building_centre is not None:

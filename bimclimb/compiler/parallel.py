@@ -1,0 +1,161 @@
+"""``--jobs N``: the per-element stages over a fork-based process pool, merged in input order.
+
+The compiler's costly stages are per element and independent: the fast path's prisms, the
+obstacles' cylinders, hulls and decompositions.  :func:`run_chunks` cuts a stage's work
+into chunks, runs them in forked worker processes (each inherits the opened IFC file and
+the shapes already computed: nothing is sent to a worker but a chunk number) and returns
+the chunks' results in input order, so the map is byte for byte the map of one job.
+
+Small inputs stay in-process (a pool costs ~10-30 ms to start: a small model's cold compile
+stays well under a second), and so does everything where ``fork`` is not available (the
+results are the same, only slower).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Callable, Sequence
+from typing import Any
+
+#: below this many elements a stage runs in-process whatever ``jobs`` says
+MIN_ELEMENTS = 400
+
+# the task of the pool being run: set before the workers fork, read by them
+_TASK: tuple[Callable[[Any], Any], Sequence[Any]] | None = None
+#: how many pools this process has started (tests check small models start none)
+pools_started = 0
+
+
+def available_cores() -> int:
+    """The cores this process may run on (its CPU affinity; ``os.cpu_count()`` elsewhere)."""
+    if hasattr(os, "process_cpu_count"):  # Python 3.13
+        n = os.process_cpu_count()
+    elif hasattr(os, "sched_getaffinity"):
+        n = len(os.sched_getaffinity(0))
+    else:
+        n = os.cpu_count()
+    return max(1, n or 1)
+
+
+def resolve_jobs(jobs: int | None) -> int:
+    """``jobs`` as a worker count: None or 0 mean every available core."""
+    if jobs is None or jobs <= 0:
+        return available_cores()
+    return int(jobs)
+
+
+def can_fork() -> bool:
+    return "fork" in multiprocessing.get_all_start_methods()
+
+
+def _run(index: int):
+    fn, chunks = _TASK
+    return fn(chunks[index])
+
+
+def run_chunks(fn: Callable[[Any], Any], chunks: Sequence[Any], jobs: int,
+               done: Callable[[int], None] | None = None) -> list:
+    """``[fn(c) for c in chunks]``, over ``jobs`` forked workers when ``jobs > 1``, there
+    are several chunks and fork is available; ``done(i)`` after chunk ``i`` (in order).
+    ``fn`` and ``chunks`` reach the workers by fork, so they may hold anything (IFC entities,
+    open files); only ``fn``'s results are pickled back."""
+    global _TASK
+    if jobs <= 1 or len(chunks) <= 1 or not can_fork():
+        out = []
+        for i, c in enumerate(chunks):
+            out.append(fn(c))
+            if done is not None:
+                done(i)
+        return out
+    from concurrent.futures import ProcessPoolExecutor
+
+    global pools_started
+    _TASK = (fn, chunks)
+    pools_started += 1
+    try:
+        ctx = multiprocessing.get_context("fork")
+        with ProcessPoolExecutor(max_workers=min(jobs, len(chunks)), mp_context=ctx) as pool:
+            out = []
+            for i, r in enumerate(pool.map(_run, range(len(chunks)))):
+                out.append(r)
+                if done is not None:
+                    done(i)
+            return out
+    finally:
+        _TASK = None
+
+
+def spread(weights: Sequence[float], parts: int) -> list[list[int]]:
+    """Indices ``0..len(weights)-1`` dealt into at most ``parts`` bins of about equal total
+    weight (largest first, each to the lightest bin; ties by index: deterministic), each
+    bin's indices in increasing order; empty bins dropped."""
+    order = sorted(range(len(weights)), key=lambda i: (-weights[i], i))
+    bins: list[list[int]] = [[] for _ in range(max(1, parts))]
+    load = [0.0] * len(bins)
+    for i in order:
+        b = min(range(len(bins)), key=lambda k: (load[k], k))
+        bins[b].append(i)
+        load[b] += weights[i]
+    return [sorted(b) for b in bins if b]
+
+
+def extract_frames(elements, kind: str, shapes: dict, progress: Callable[[int], None] | None = None,
+                   jobs: int = 1) -> tuple[list, list]:
+    """:func:`bimclimb.compiler.frames.extract_frames` over ``jobs`` workers: the elements
+    grouped by the local geometry they share (a profile, a mesh: one group computes each
+    per-shape analysis once, as one job does), the groups dealt into chunks of about equal
+    work, the results put back in input order."""
+    from .extrusions import Prism
+    from .frames import extract_frames as serial
+
+    if jobs <= 1 or len(elements) < MIN_ELEMENTS or not can_fork():
+        return serial(elements, kind, shapes, progress)
+    groups: dict[str, list[int]] = {}
+    keys: dict[str, set[str]] = {}
+    cost: dict[str, float] = {}
+    for i, info in enumerate(elements):
+        shape = shapes.get(info.guid)
+        if shape is None:
+            continue
+        prism = isinstance(shape, Prism)
+        group = ("p" + shape.key.rsplit("/", 1)[0]) if prism else ("m" + shape.key)
+        groups.setdefault(group, []).append(i)
+        if shape.key not in keys.setdefault(group, set()):
+            keys[group].add(shape.key)
+            cost[group] = cost.get(group, 0.0) + (1.0 if prism else 8.0)  # a mesh's analysis costs more
+    names = list(groups)
+    weights = [cost[g] + 0.02 * len(groups[g]) for g in names]
+    bins = spread(weights, 3 * jobs)
+    chunks = [tuple(elements[i] for i in sorted(i for b in bin_ for i in groups[names[b]])) for bin_ in bins]
+    sizes = [len(c) for c in chunks]
+    finished = [0]
+
+    def tick(i: int) -> None:
+        finished[0] += sizes[i]
+        if progress is not None:
+            progress(finished[0])
+
+    results = run_chunks(lambda chunk: serial(chunk, kind, shapes), chunks, jobs, tick)
+    index = {info.guid: i for i, info in enumerate(elements)}
+    outs = sorted((o for r in results for o in r[0]), key=lambda o: index[o.info.guid])
+    issues = sorted((x for r in results for x in r[1]), key=lambda x: index.get(x.guid, -1))
+    if progress is not None:
+        progress(len(elements))
+    return outs, issues
+
+
+def read_prisms(model_file, elements, unit_scale: float, jobs: int = 1) -> dict:
+    """:func:`bimclimb.compiler.extrusions.read_prisms` over ``jobs`` workers (contiguous
+    chunks; the prisms are keyed by content, so chunking changes nothing), in input order."""
+    from .extrusions import read_prisms as serial
+
+    if jobs <= 1 or len(elements) < 4 * MIN_ELEMENTS or not can_fork():
+        return serial(model_file, elements, unit_scale)
+    n = 2 * jobs
+    step = -(-len(elements) // n)
+    chunks = [elements[i:i + step] for i in range(0, len(elements), step)]
+    out: dict = {}
+    for part in run_chunks(lambda chunk: serial(model_file, chunk, unit_scale), chunks, jobs):
+        out.update(part)
+    return out

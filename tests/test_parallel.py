@@ -1,0 +1,84 @@
+"""``--jobs N``: the same map bytes as one job, small models in-process, the pool merge."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+import bimclimb.compiler.parallel as parallel
+from bimclimb.cli import main
+from bimclimb.compiler.pipeline import compile_model
+from bimclimb.rules import Rules
+
+from conftest import SAMPLES
+
+
+def _bytes(path, jobs, **kw) -> str:
+    return compile_model(path, allow_empty=True, jobs=jobs, **kw).map.to_json()
+
+
+def test_table1_row5_same_bytes_with_two_jobs():
+    """1,680 members: above the in-process threshold, so two workers run geometry and
+    frames; the map is byte for byte the one-job map."""
+    before = parallel.pools_started
+    two = _bytes(SAMPLES / "table1_05.ifc", 2)
+    assert parallel.pools_started >= before + 2  # the fast path's prisms and the frames
+    assert two == _bytes(SAMPLES / "table1_05.ifc", 1)
+
+
+@pytest.mark.parametrize("name", ["gherkin_grf005_ifc4_27cw.ifc", "revit2021_tested_sample_project.ifc"])
+def test_real_export_same_bytes_in_many_chunks(real_dir, name, monkeypatch):
+    """Real exports (frames, envelopes, kernel meshes), the pool forced on every stage
+    (threshold 0): many chunks, merged back in input order, give the one-job bytes."""
+    one = _bytes(real_dir / name, 1)
+    monkeypatch.setattr(parallel, "MIN_ELEMENTS", 0)
+    before = parallel.pools_started
+    assert _bytes(real_dir / name, 2) == one
+    assert _bytes(real_dir / name, 3) == one
+    assert parallel.pools_started > before
+
+
+def test_small_model_stays_in_process():
+    before = parallel.pools_started
+    compile_model(SAMPLES / "facade_ifc4_m.ifc", jobs=8)
+    assert parallel.pools_started == before
+
+
+def test_cli_jobs(tmp_path):
+    out1, out2 = tmp_path / "1.json", tmp_path / "2.json"
+    for out, jobs in ((out1, "1"), (out2, "2")):
+        res = CliRunner().invoke(main, ["compile", str(SAMPLES / "table1_05.ifc"), "-o", str(out), "--allow-empty",
+                                        "-q", "--jobs", jobs])
+        assert res.exit_code == 0, res.output
+    assert out1.read_bytes() == out2.read_bytes()
+    res = CliRunner().invoke(main, ["compile", str(SAMPLES / "table1_05.ifc"), "--jobs", "0"])
+    assert res.exit_code == 2 and "--jobs" in res.output
+
+
+def test_run_chunks_keeps_order_and_runs_in_workers():
+    import os
+
+    chunks = [list(range(i, i + 5)) for i in range(0, 50, 5)]
+    parent = os.getpid()
+    out = parallel.run_chunks(lambda c: (sum(c), os.getpid()), chunks, 2)
+    assert [s for s, _ in out] == [sum(c) for c in chunks]
+    assert all(pid != parent for _, pid in out)
+    assert parallel.run_chunks(lambda c: (sum(c), os.getpid()), chunks, 1) == [(sum(c), parent) for c in chunks]
+
+
+def test_spread_balances_and_keeps_every_index():
+    rng = np.random.default_rng(1)
+    w = list(rng.exponential(1.0, 200))
+    bins = parallel.spread(w, 6)
+    assert sorted(i for b in bins for i in b) == list(range(200))
+    loads = [sum(w[i] for i in b) for b in bins]
+    assert max(loads) - min(loads) <= max(w)  # greedy largest-first: within one item
+    assert parallel.spread(w, 6) == bins
+
+
+def test_jobs_default_is_the_available_cores():
+    import os
+
+    assert parallel.resolve_jobs(None) == parallel.available_cores() == len(os.sched_getaffinity(0))
+    assert parallel.resolve_jobs(3) == 3
