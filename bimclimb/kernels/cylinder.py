@@ -51,10 +51,7 @@ def min_enclosing_circle(points: np.ndarray) -> tuple[np.ndarray, float]:
     n = pts.shape[0]
     if n == 0:
         raise ValueError("no points")
-    # a fixed scrambled order (multiplicative hashing): Welzl's expected O(n) needs a
-    # shuffled input; a seeded RNG costs more than the whole circle for small n
-    order = np.argsort((np.arange(n, dtype=np.uint64) * np.uint64(2654435761)) % np.uint64(4294967291), kind="stable")
-    P = [(float(x), float(y)) for x, y in pts[order]]
+    P = pts[_scrambled(n)].tolist()
     hypot = math.hypot
     cx, cy = P[0]
     r = 0.0
@@ -79,6 +76,22 @@ def min_enclosing_circle(points: np.ndarray) -> tuple[np.ndarray, float]:
     # final radius from the data, so every point is inside to rounding
     r = float(np.sqrt(((pts - centre) ** 2).sum(axis=1).max()))
     return centre, r
+
+
+_ORDERS: dict[int, np.ndarray] = {}
+
+
+def _scrambled(n: int) -> np.ndarray:
+    """A fixed scrambled order of ``range(n)`` (multiplicative hashing), cached per ``n``:
+    Welzl's expected O(n) needs a shuffled input; a seeded RNG costs more than the whole
+    circle for small n."""
+    order = _ORDERS.get(n)
+    if order is None:
+        order = np.argsort((np.arange(n, dtype=np.uint64) * np.uint64(2654435761)) % np.uint64(4294967291), kind="stable")
+        order.setflags(write=False)
+        if len(_ORDERS) < 4096:
+            _ORDERS[n] = order
+    return order
 
 
 def _hull_2d(pts: np.ndarray) -> np.ndarray:
