@@ -85,9 +85,12 @@ def read_pass(path: Path) -> float:
     return time.perf_counter() - t0
 
 
+JOBS = 1  # --jobs: worker processes of the compile (bimclimb compile --jobs)
+
+
 def compiled(path: Path, out: Path) -> tuple[float, object]:
     t0 = time.perf_counter()
-    r = compile_model(path, start_time=t0)
+    r = compile_model(path, start_time=t0, jobs=JOBS)
     write_map(out, r.map)
     return time.perf_counter() - t0, r
 
@@ -104,11 +107,14 @@ def main() -> int:
     ap.add_argument("--sizes", default="500,2000,5000,20000")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--sets", default="exporter,samples")
+    ap.add_argument("--jobs", type=int, default=1, help="compile with this many worker processes (default 1)")
     args = ap.parse_args()
+    global JOBS
+    JOBS = args.jobs
     sizes = [int(x) for x in args.sizes.split(",")]
     misses: list[str] = []
-    print(f"façade compile (in-process, warm) against the read pass and the bare kernel pass; best of {args.repeat} "
-          "each, alternating; shared machine: figures are noisy")
+    print(f"façade compile (in-process, warm, --jobs {JOBS}) against the read pass and the bare kernel pass; best of "
+          f"{args.repeat} each, alternating; shared machine: figures are noisy")
     with tempfile.TemporaryDirectory() as tmp:
         for kind in args.sets.split(","):
             print(f"\n[{kind}]" + (f" goals: <= {GOAL_US:g} us/element, flat (<= {FLAT:g}x)" if kind == "exporter" else ""))
