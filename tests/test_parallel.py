@@ -32,11 +32,15 @@ def test_real_export_same_bytes_in_many_chunks(real_dir, name, monkeypatch):
     """Real exports (frames, envelopes, kernel meshes), the pool forced on every stage
     (threshold 0): many chunks, merged back in input order, give the one-job bytes."""
     one = _bytes(real_dir / name, 1)
+    kernel = _bytes(real_dir / name, 1, fast_path=False)
     monkeypatch.setattr(parallel, "MIN_ELEMENTS", 0)
     before = parallel.pools_started
     assert _bytes(real_dir / name, 2) == one
     assert _bytes(real_dir / name, 3) == one
     assert parallel.pools_started > before
+    before = parallel.pools_started
+    assert _bytes(real_dir / name, 2, fast_path=False) == kernel  # the kernel's meshes in worker processes
+    assert parallel.pools_started >= before + 2
 
 
 def test_small_model_stays_in_process():

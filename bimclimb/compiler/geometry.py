@@ -77,7 +77,7 @@ def element_shapes(
     are also read as prisms when any profile is extruded, and when their body is a boolean
     DIFFERENCE get their first operand's shape, with an ``envelope-conservative`` issue
     (:mod:`.solids`): no boolean is evaluated.  ``jobs``: worker processes for the fast
-    path and kernel threads (:mod:`.parallel`; the same shapes as one job)."""
+    path and the kernel (:mod:`.parallel`; the same shapes as one job)."""
     if fast_path:
         from .parallel import read_prisms as read_parallel
 
@@ -161,7 +161,7 @@ def mesh_elements(
     jobs: int = 1,
 ) -> tuple[dict[str, Mesh], list[Issue]]:
     """Kernel meshes of ``elements`` keyed by GlobalId (in the order of ``elements``), and an
-    issue for each that has none; ``jobs`` kernel threads."""
+    issue for each that has none; ``jobs`` worker processes (:mod:`.parallel`)."""
     meshes: dict[str, Mesh] = {}
     issues: list[Issue] = []
     if not elements:
@@ -182,8 +182,14 @@ def mesh_elements(
     placements = PlacementResolver(unit_scale)
     cache: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     log_before = ifcopenshell.get_log() if hasattr(ifcopenshell, "get_log") else ""
-    threads = max(1, min(int(jobs), len(products) // 50))  # a thread per 50 products at least
-    it = ifcopenshell.geom.iterator(settings(), model_file, threads, include=products, geometry_library=KERNEL)
+    if jobs > 1:
+        from .parallel import mesh_elements as mesh_parallel
+
+        return mesh_parallel(model_file, elements, unit_scale, progress, jobs)
+    # one kernel thread: ifcopenshell 0.9's multi-threaded iterator spends twice the CPU
+    # on the Tekla mini project (2 threads: 14 s of CPU, 15-20 s wall, against 6.5 s for
+    # one), so --jobs runs processes over chunks of elements instead
+    it = ifcopenshell.geom.iterator(settings(), model_file, 1, include=products, geometry_library=KERNEL)
     done = 0
     if it.initialize():
         while True:
@@ -210,8 +216,6 @@ def mesh_elements(
     log = ifcopenshell.get_log() if hasattr(ifcopenshell, "get_log") else ""
     if log.startswith(log_before):
         log = log[len(log_before):]
-    if threads > 1:  # threads finish in any order: give the input order back
-        meshes = {e.guid: meshes[e.guid] for e in elements if e.guid in meshes}
     for e in elements:
         if e.guid not in meshes:
             reason = _log_reason(log, e) or "the geometry kernel produced no solid (empty or degenerate shape)"

@@ -159,3 +159,46 @@ def read_prisms(model_file, elements, unit_scale: float, jobs: int = 1) -> dict:
     for part in run_chunks(lambda chunk: serial(model_file, chunk, unit_scale), chunks, jobs):
         out.update(part)
     return out
+
+
+def mesh_elements(model_file, elements, unit_scale: float, progress: Callable[[int], None] | None = None,
+                  jobs: int = 1) -> tuple[dict, list]:
+    """:func:`bimclimb.compiler.geometry.mesh_elements` over ``jobs`` workers, each with its
+    own kernel iterator over a chunk of the elements; elements whose bodies map one
+    representation (Revit families) in one chunk, so it is meshed once; meshes and issues
+    in input order."""
+    from .geometry import mesh_elements as serial
+
+    if jobs <= 1 or len(elements) < MIN_ELEMENTS or not can_fork():
+        return serial(model_file, elements, unit_scale, progress, 1)
+    groups: dict[object, list[int]] = {}
+    for i, e in enumerate(elements):
+        groups.setdefault(_shared_body(model_file.by_id(e.step_id)), []).append(i)
+    names = list(groups)
+    bins = spread([1.0 for _ in names], 3 * jobs)
+    chunks = [[elements[i] for i in sorted(i for b in bin_ for i in groups[names[b]])] for bin_ in bins]
+    sizes = [len(c) for c in chunks]
+    finished = [0]
+
+    def tick(i: int) -> None:
+        finished[0] += sizes[i]
+        if progress is not None:
+            progress(finished[0])
+
+    results = run_chunks(lambda chunk: serial(model_file, chunk, unit_scale, None, 1), chunks, jobs, tick)
+    found = {g: m for r in results for g, m in r[0].items()}
+    index = {e.guid: i for i, e in enumerate(elements)}
+    meshes = {e.guid: found[e.guid] for e in elements if e.guid in found}
+    issues = sorted((x for r in results for x in r[1]), key=lambda x: index.get(x.guid, -1))
+    return meshes, issues
+
+
+def _shared_body(product) -> object:
+    """What ``product``'s body shares with others: its mapped representations' ids, or
+    the product itself."""
+    try:
+        shared = tuple(sorted(item.MappingSource.id() for rep in product.Representation.Representations
+                              for item in rep.Items if item.is_a("IfcMappedItem")))
+    except Exception:  # noqa: BLE001 - an odd body: its own group
+        shared = ()
+    return shared or product.id()
