@@ -18,13 +18,21 @@ def _bytes(path, jobs, **kw) -> str:
     return compile_model(path, allow_empty=True, jobs=jobs, **kw).map.to_json()
 
 
-def test_table1_row5_same_bytes_with_two_jobs():
-    """1,680 members: above the in-process threshold, so two workers run geometry and
-    frames; the map is byte for byte the one-job map."""
+def _pool_always(monkeypatch):
+    for name in ("MIN_MESHES", "MIN_READS", "MIN_FRAME_WORK"):
+        monkeypatch.setattr(parallel, name, 0)
+
+
+def test_table1_row5_same_bytes_with_two_jobs(monkeypatch):
+    """1,680 members, the pool forced (they share 6 shapes: by default they stay
+    in-process): two workers read the prisms and run the frames; the map is byte for byte
+    the one-job map."""
+    one = _bytes(SAMPLES / "table1_05.ifc", 1)
+    _pool_always(monkeypatch)
     before = parallel.pools_started
     two = _bytes(SAMPLES / "table1_05.ifc", 2)
     assert parallel.pools_started >= before + 2  # the fast path's prisms and the frames
-    assert two == _bytes(SAMPLES / "table1_05.ifc", 1)
+    assert two == one
 
 
 @pytest.mark.parametrize("name", ["gherkin_grf005_ifc4_27cw.ifc", "revit2021_tested_sample_project.ifc"])
@@ -33,7 +41,7 @@ def test_real_export_same_bytes_in_many_chunks(real_dir, name, monkeypatch):
     (threshold 0): many chunks, merged back in input order, give the one-job bytes."""
     one = _bytes(real_dir / name, 1)
     kernel = _bytes(real_dir / name, 1, fast_path=False)
-    monkeypatch.setattr(parallel, "MIN_ELEMENTS", 0)
+    _pool_always(monkeypatch)
     before = parallel.pools_started
     assert _bytes(real_dir / name, 2) == one
     assert _bytes(real_dir / name, 3) == one
@@ -43,9 +51,11 @@ def test_real_export_same_bytes_in_many_chunks(real_dir, name, monkeypatch):
     assert parallel.pools_started >= before + 2
 
 
-def test_small_model_stays_in_process():
+@pytest.mark.parametrize("name", ["facade_ifc4_m.ifc", "table1_05.ifc"])
+def test_small_or_shared_models_stay_in_process(name):
+    """91 elements; 1,680 members of 6 shapes: no pool (it would cost more than it saves)."""
     before = parallel.pools_started
-    compile_model(SAMPLES / "facade_ifc4_m.ifc", jobs=8)
+    compile_model(SAMPLES / name, jobs=8, allow_empty=True)
     assert parallel.pools_started == before
 
 
@@ -86,3 +96,12 @@ def test_jobs_default_is_the_available_cores():
 
     assert parallel.resolve_jobs(None) == parallel.available_cores() == len(os.sched_getaffinity(0))
     assert parallel.resolve_jobs(3) == 3
+
+
+@pytest.mark.slow
+def test_tekla_same_bytes_with_two_jobs(real_dir):
+    """The Tekla mini project (2,203 members, above every threshold): pool by default."""
+    before = parallel.pools_started
+    two = _bytes(real_dir / "tekla2019_Mini_Project.ifc", 2)
+    assert parallel.pools_started > before
+    assert two == _bytes(real_dir / "tekla2019_Mini_Project.ifc", 1)

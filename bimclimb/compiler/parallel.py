@@ -6,9 +6,9 @@ into chunks, runs them in forked worker processes (each inherits the opened IFC 
 the shapes already computed: nothing is sent to a worker but a chunk number) and returns
 the chunks' results in input order, so the map is byte for byte the map of one job.
 
-Small inputs stay in-process (a pool costs ~10-30 ms to start: a small model's cold compile
-stays well under a second), and so does everything where ``fork`` is not available (the
-results are the same, only slower).
+Small inputs stay in-process (the thresholds below: a small model's cold compile stays
+well under a second, and a large model of a few shared shapes pays no pool), and so does
+everything where ``fork`` is not available (the results are the same, only slower).
 """
 
 from __future__ import annotations
@@ -18,8 +18,16 @@ import os
 from collections.abc import Callable, Sequence
 from typing import Any
 
-#: below this many elements a stage runs in-process whatever ``jobs`` says
-MIN_ELEMENTS = 400
+# Below these a stage runs in-process whatever ``jobs`` says: a pool costs ~50-100 ms to
+# fork and to send its results back, so it pays only for ~0.5 s of work or more.
+#: elements for the kernel to mesh (a few milliseconds each)
+MIN_MESHES = 200
+#: elements for the fast path to read (tens of microseconds each)
+MIN_READS = 10000
+#: frames-stage work, in units of one prism profile's analysis (~10 ms with its
+#: decomposition; a mesh's counts 8, every element 0.02: the cached ones cost little).  The
+#: 1,680 members of Table I row 5 (6 shapes) stay in-process; Tekla's 2,203 go to the pool.
+MIN_FRAME_WORK = 60.0
 
 # the task of the pool being run: set before the workers fork, read by them
 _TASK: tuple[Callable[[Any], Any], Sequence[Any]] | None = None
@@ -109,7 +117,7 @@ def extract_frames(elements, kind: str, shapes: dict, progress: Callable[[int], 
     from .extrusions import Prism
     from .frames import extract_frames as serial
 
-    if jobs <= 1 or len(elements) < MIN_ELEMENTS or not can_fork():
+    if jobs <= 1 or not can_fork():
         return serial(elements, kind, shapes, progress)
     groups: dict[str, list[int]] = {}
     keys: dict[str, set[str]] = {}
@@ -126,6 +134,8 @@ def extract_frames(elements, kind: str, shapes: dict, progress: Callable[[int], 
             cost[group] = cost.get(group, 0.0) + (1.0 if prism else 8.0)  # a mesh's analysis costs more
     names = list(groups)
     weights = [cost[g] + 0.02 * len(groups[g]) for g in names]
+    if sum(weights) < MIN_FRAME_WORK:
+        return serial(elements, kind, shapes, progress)
     bins = spread(weights, 3 * jobs)
     chunks = [tuple(elements[i] for i in sorted(i for b in bin_ for i in groups[names[b]])) for bin_ in bins]
     sizes = [len(c) for c in chunks]
@@ -150,7 +160,7 @@ def read_prisms(model_file, elements, unit_scale: float, jobs: int = 1) -> dict:
     chunks; the prisms are keyed by content, so chunking changes nothing), in input order."""
     from .extrusions import read_prisms as serial
 
-    if jobs <= 1 or len(elements) < 4 * MIN_ELEMENTS or not can_fork():
+    if jobs <= 1 or len(elements) < MIN_READS or not can_fork():
         return serial(model_file, elements, unit_scale)
     n = 2 * jobs
     step = -(-len(elements) // n)
@@ -169,7 +179,7 @@ def mesh_elements(model_file, elements, unit_scale: float, progress: Callable[[i
     in input order."""
     from .geometry import mesh_elements as serial
 
-    if jobs <= 1 or len(elements) < MIN_ELEMENTS or not can_fork():
+    if jobs <= 1 or len(elements) < MIN_MESHES or not can_fork():
         return serial(model_file, elements, unit_scale, progress, 1)
     groups: dict[object, list[int]] = {}
     for i, e in enumerate(elements):
