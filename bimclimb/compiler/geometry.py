@@ -1,12 +1,15 @@
 """Stage 3, geometry: the shapes of the selected elements only, in world coordinates.
 
-Two paths give the same shapes:
+The paths give the same shapes (obstacles from boolean bodies: shapes enclosing them):
 
 - :mod:`.extrusions`: right extrusions of simple profiles read from their IFC parameters
   (:class:`~.extrusions.Prism`, exact, no meshing);
-- everything else through one ``ifcopenshell.geom.iterator`` over exactly those elements,
-  one thread, the fastest kernel (``hybrid-cgal-simple-opencascade``: same vertices as
-  OpenCASCADE to 1e-13 m on extrusions, about 9x faster here).  Shapes are meshed in local
+- obstacles (frames, envelopes) extruded from any other profile, or whose body is a
+  boolean DIFFERENCE (then conservatively: its first operand), see :mod:`.solids`;
+- everything else through one ``ifcopenshell.geom.iterator`` over exactly those elements
+  (one thread; ``--jobs`` runs processes over chunks of them), the fastest kernel
+  (``hybrid-cgal-simple-opencascade``: same vertices as OpenCASCADE to 1e-13 m on
+  extrusions, about 9x faster here).  Shapes are meshed in local
   coordinates (``use-world-coords`` False) so parts sharing a representation (Revit maps
   every panel of a type onto one) are meshed once; each keeps its placement matrix, and the
   later stages cache their per-shape analysis on ``key``.

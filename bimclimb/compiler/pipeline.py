@@ -69,7 +69,8 @@ def compile_model(
     from .parallel import resolve_jobs
 
     with _gc_paused():
-        result = _compile(path, rules or Rules(), allow_empty, progress, start_time, fast_path, resolve_jobs(jobs))
+        result = _compile(path, rules or Rules(), allow_empty, progress, start_time, fast_path,
+                          resolve_jobs(jobs))
     if output is not None:
         from ..io import write_map
 
@@ -91,7 +92,8 @@ def _gc_paused():
             gc.enable()
 
 
-def _compile(path, rules: Rules, allow_empty: bool, progress, start_time, fast_path: bool, jobs: int = 1) -> CompileResult:
+def _compile(path, rules: Rules, allow_empty: bool, progress, start_time, fast_path: bool,
+             jobs: int = 1) -> CompileResult:
     t0 = start_time if start_time is not None else time.perf_counter()
     clock = _Clock(last=t0)
     model = load_model(path)
@@ -168,7 +170,8 @@ def extract(
         progress(name, 0, total)
         return lambda done: progress(name, done, total)
 
-    obstacles = {e.guid for e in cls.frames + cls.envelopes} - {e.guid for e in cls.panels + cls.body_walls} - {m.info.guid for m in cls.markers}
+    faces = {e.guid for e in cls.panels + cls.body_walls} | {m.info.guid for m in cls.markers}
+    obstacles = {e.guid for e in cls.frames + cls.envelopes} - faces  # any enclosing shape will do
     shapes, geo_issues = element_shapes(model.file, cls.selected, model.unit_scale,
                                         stage("geometry", len(cls.selected)), fast_path=fast_path,
                                         enclosing=obstacles, jobs=jobs)

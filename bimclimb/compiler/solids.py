@@ -20,6 +20,7 @@ panels and markers need their true faces.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 
 import ifcopenshell
@@ -30,6 +31,10 @@ from .extrusions import PrismReader, Prism
 
 #: the warning code of an element whose obstacle is its uncut first operand
 CONSERVATIVE = "envelope-conservative"
+
+# what PrismReader._profile returns after (points, radius, key): a Prism with a ``centre``
+# field (the profile's vertex mean, None = computed from the points) takes one more item
+_PROFILE_EXTRA = (None,) if "centre" in {f.name for f in dataclasses.fields(Prism)} else ()
 
 
 def first_operand(item) -> tuple[object, int]:
@@ -71,7 +76,7 @@ class _OperandReader(PrismReader):
             self.outlines[key] = hit
         if isinstance(hit, Exception):
             raise hit
-        return hit
+        return hit + _PROFILE_EXTRA
 
     def body(self, product) -> tuple[object, np.ndarray | None, int]:
         """``(base item, T_element_mapped or None, cuts)`` of ``product``'s one Body item."""
@@ -96,7 +101,8 @@ def obstacle_shapes(
     """Shapes of the obstacles ``elements`` that the fast path left to the kernel, keyed by
     GlobalId: a :class:`~.extrusions.Prism` of any right extrusion (every profile, by its
     outline), and for a body that is a boolean DIFFERENCE chain its first operand's shape
-    (a prism or the operand's mesh) with one ``envelope-conservative`` issue each.  ``fast_path=False`` meshes every first operand with the kernel (the reference the
+    (a prism or the operand's mesh) with one ``envelope-conservative`` issue each.
+    ``fast_path=False`` meshes every first operand with the kernel (the reference the
     prisms are tested against).  Elements this cannot treat are left out (the kernel meshes
     their true body)."""
     from .geometry import KERNEL, Mesh, _has_area, settings as kernel_settings
