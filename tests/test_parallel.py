@@ -19,19 +19,18 @@ def _bytes(path, jobs, **kw) -> str:
 
 
 def _pool_always(monkeypatch):
-    for name in ("MIN_MESHES", "MIN_READS", "MIN_FRAME_WORK"):
+    for name in ("MIN_MESHES", "MIN_FRAME_WORK"):
         monkeypatch.setattr(parallel, name, 0)
 
 
 def test_table1_row5_same_bytes_with_two_jobs(monkeypatch):
     """1,680 members, the pool forced (they share 6 shapes: by default they stay
-    in-process): two workers read the prisms and run the frames; the map is byte for byte
-    the one-job map."""
+    in-process): two workers run the frames; the map is byte for byte the one-job map."""
     one = _bytes(SAMPLES / "table1_05.ifc", 1)
     _pool_always(monkeypatch)
     before = parallel.pools_started
     two = _bytes(SAMPLES / "table1_05.ifc", 2)
-    assert parallel.pools_started >= before + 2  # the fast path's prisms and the frames
+    assert parallel.pools_started > before
     assert two == one
 
 
@@ -45,10 +44,11 @@ def test_real_export_same_bytes_in_many_chunks(real_dir, name, monkeypatch):
     before = parallel.pools_started
     assert _bytes(real_dir / name, 2) == one
     assert _bytes(real_dir / name, 3) == one
-    assert parallel.pools_started > before
+    if name.startswith("gherkin"):  # 242 frames of many profiles (Revit 2021's few share one chunk)
+        assert parallel.pools_started > before
     before = parallel.pools_started
     assert _bytes(real_dir / name, 2, fast_path=False) == kernel  # the kernel's meshes in worker processes
-    assert parallel.pools_started >= before + 2
+    assert parallel.pools_started >= before + 1
 
 
 @pytest.mark.parametrize("name", ["facade_ifc4_m.ifc", "table1_05.ifc"])

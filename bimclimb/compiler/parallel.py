@@ -1,7 +1,8 @@
 """``--jobs N``: the per-element stages over a fork-based process pool, merged in input order.
 
-The compiler's costly stages are per element and independent: the fast path's prisms, the
-obstacles' cylinders, hulls and decompositions.  :func:`run_chunks` cuts a stage's work
+The compiler's costly stages are per element and independent: the kernel's meshes, the
+obstacles' cylinders, hulls and decompositions.  (Not the fast path's prisms: reading one
+costs tens of microseconds, less than sending it back from a worker.)  :func:`run_chunks` cuts a stage's work
 into chunks, runs them in forked worker processes (each inherits the opened IFC file and
 the shapes already computed: nothing is sent to a worker but a chunk number) and returns
 the chunks' results in input order, so the map is byte for byte the map of one job.
@@ -22,8 +23,6 @@ from typing import Any
 # fork and to send its results back, so it pays only for ~0.5 s of work or more.
 #: elements for the kernel to mesh (a few milliseconds each)
 MIN_MESHES = 200
-#: elements for the fast path to read (tens of microseconds each)
-MIN_READS = 10000
 #: frames-stage work, in units of one prism profile's analysis (~10 ms with its
 #: decomposition; a mesh's counts 8, every element 0.02: the cached ones cost little).  The
 #: 1,680 members of Table I row 5 (6 shapes) stay in-process; Tekla's 2,203 go to the pool.
@@ -153,22 +152,6 @@ def extract_frames(elements, kind: str, shapes: dict, progress: Callable[[int], 
     if progress is not None:
         progress(len(elements))
     return outs, issues
-
-
-def read_prisms(model_file, elements, unit_scale: float, jobs: int = 1) -> dict:
-    """:func:`bimclimb.compiler.extrusions.read_prisms` over ``jobs`` workers (contiguous
-    chunks; the prisms are keyed by content, so chunking changes nothing), in input order."""
-    from .extrusions import read_prisms as serial
-
-    if jobs <= 1 or len(elements) < MIN_READS or not can_fork():
-        return serial(model_file, elements, unit_scale)
-    n = 2 * jobs
-    step = -(-len(elements) // n)
-    chunks = [elements[i:i + step] for i in range(0, len(elements), step)]
-    out: dict = {}
-    for part in run_chunks(lambda chunk: serial(model_file, chunk, unit_scale), chunks, jobs):
-        out.update(part)
-    return out
 
 
 def mesh_elements(model_file, elements, unit_scale: float, progress: Callable[[int], None] | None = None,
