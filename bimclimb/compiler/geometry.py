@@ -1,12 +1,15 @@
 """Stage 3, geometry: the shapes of the selected elements only, in world coordinates.
 
-Two paths give the same shapes:
+The paths give the same shapes (obstacles from boolean bodies: shapes enclosing them):
 
 - :mod:`.extrusions`: right extrusions of simple profiles read from their IFC parameters
   (:class:`~.extrusions.Prism`, exact, no meshing);
-- everything else through one ``ifcopenshell.geom.iterator`` over exactly those elements,
-  one thread, the fastest kernel (``hybrid-cgal-simple-opencascade``: same vertices as
-  OpenCASCADE to 1e-13 m on extrusions, about 9x faster here).  Shapes are meshed in local
+- obstacles (frames, envelopes) extruded from any other profile, or whose body is a
+  boolean DIFFERENCE (then conservatively: its first operand), see :mod:`.solids`;
+- everything else through one ``ifcopenshell.geom.iterator`` over exactly those elements
+  (one thread; ``--jobs`` runs processes over chunks of them), the fastest kernel
+  (``hybrid-cgal-simple-opencascade``: same vertices as OpenCASCADE to 1e-13 m on
+  extrusions, about 9x faster here).  Shapes are meshed in local
   coordinates (``use-world-coords`` False) so parts sharing a representation (Revit maps
   every panel of a type onto one) are meshed once; each keeps its placement matrix, and the
   later stages cache their per-shape analysis on ``key``.
@@ -68,19 +71,45 @@ def element_shapes(
     unit_scale: float,
     progress: Callable[[int], None] | None = None,
     fast_path: bool = True,
+    enclosing: frozenset[str] | set[str] = frozenset(),
+    jobs: int = 1,
 ) -> tuple[dict[str, Shape], list[Issue]]:
-    """Shapes of ``elements`` keyed by GlobalId, and an issue for each one that has none."""
+    """Shapes of ``elements`` keyed by GlobalId, and an issue for each one that has none.
+
+    Elements whose GlobalId is in ``enclosing`` (obstacles: only their convex hull counts)
+    are also read as prisms when any profile is extruded, and when their body is a boolean
+    DIFFERENCE get their first operand's shape, with an ``envelope-conservative`` issue
+    (:mod:`.solids`): no boolean is evaluated.  ``jobs``: worker processes for the
+    kernel (:mod:`.parallel`; the same shapes as one job)."""
+    # the fast path stays in-process whatever ``jobs`` says: sending 12,000 prisms back
+    # from two workers cost more than reading them (4.2-4.8 s against 2.1-2.6 s measured)
     shapes: dict[str, Shape] = dict(read_prisms(model_file, elements, unit_scale)) if fast_path else {}
+    issues: list[Issue] = []
+    if enclosing:
+        from .solids import obstacle_shapes
+
+        cut = [e for e in elements if e.guid in enclosing and e.guid not in shapes]
+        if cut:
+            found, issues = obstacle_shapes(model_file, _typed(model_file, cut), unit_scale, fast_path)
+            shapes.update(found)
     if progress is not None and shapes:
         progress(len(shapes))
     rest = [e for e in elements if e.guid not in shapes]
     offset = len(shapes)
-    meshes, issues = mesh_elements(
-        model_file, rest, unit_scale, None if progress is None else (lambda n: progress(offset + n))
+    meshes, mesh_issues = mesh_elements(
+        model_file, rest, unit_scale, None if progress is None else (lambda n: progress(offset + n)), jobs
     )
+    issues += mesh_issues
     shapes.update(meshes)
     issues += refuse_out_of_range(shapes, elements)
     return shapes, issues
+
+
+def _typed(model_file: ifcopenshell.file, elements: Sequence[ElementInfo]) -> list[ElementInfo]:
+    """The elements the geometry kernel may see (see :class:`_TypeGuard`); the others are
+    left to :func:`mesh_elements`, which reports them."""
+    guard = _TypeGuard()
+    return [e for e in elements if guard(model_file.by_id(e.step_id)) is None]
 
 
 def refuse_out_of_range(shapes: dict[str, Shape], elements: Sequence[ElementInfo]) -> list[Issue]:
@@ -129,8 +158,10 @@ def mesh_elements(
     elements: Sequence[ElementInfo],
     unit_scale: float = 1.0,
     progress: Callable[[int], None] | None = None,
+    jobs: int = 1,
 ) -> tuple[dict[str, Mesh], list[Issue]]:
-    """Kernel meshes of ``elements`` keyed by GlobalId, and an issue for each that has none."""
+    """Kernel meshes of ``elements`` keyed by GlobalId (in the order of ``elements``), and an
+    issue for each that has none; ``jobs`` worker processes (:mod:`.parallel`)."""
     meshes: dict[str, Mesh] = {}
     issues: list[Issue] = []
     if not elements:
@@ -144,13 +175,20 @@ def mesh_elements(
         else:
             issues.append(Issue(e.guid, e.ifc_class, f"geometry failed: invalid IFC ({why})", "geometry-failed"))
     if len(kept) < len(elements):
-        found, more = mesh_elements(model_file, kept, unit_scale, progress)
+        found, more = mesh_elements(model_file, kept, unit_scale, progress, jobs)
         return found, issues + more
     products = [model_file.by_id(e.step_id) for e in elements]
     by_guid = {p.GlobalId: p for p in products}
     placements = PlacementResolver(unit_scale)
     cache: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     log_before = ifcopenshell.get_log() if hasattr(ifcopenshell, "get_log") else ""
+    if jobs > 1:
+        from .parallel import mesh_elements as mesh_parallel
+
+        return mesh_parallel(model_file, elements, unit_scale, progress, jobs)
+    # one kernel thread: ifcopenshell 0.9's multi-threaded iterator spends twice the CPU
+    # on the Tekla mini project (2 threads: 14 s of CPU, 15-20 s wall, against 6.5 s for
+    # one), so --jobs runs processes over chunks of elements instead
     it = ifcopenshell.geom.iterator(settings(), model_file, 1, include=products, geometry_library=KERNEL)
     done = 0
     if it.initialize():
