@@ -376,7 +376,12 @@ def _strips(Q: np.ndarray, k: int) -> list[tuple[np.ndarray, float]]:
     return out
 
 
-def _union(discs: list[tuple[np.ndarray, float]]) -> float:
+def _union(discs: list[tuple[np.ndarray, float]], budget: float = 0.0) -> float:
+    """The discs' union area, or their summed area when that is already within ``budget``
+    (it bounds the union: the same fits-or-not decision without the exact arcs)."""
+    total = math.pi * sum(r * r for _, r in discs)
+    if total <= budget:
+        return total
     return disc_union_area([c for c, _ in discs], [r for _, r in discs])
 
 
@@ -418,7 +423,7 @@ def cover_profile(profile: np.ndarray, radius: float | None = None, target: floa
     best = None
     for k in range(1, MAX_STRIPS + 1):
         discs = _strips(Q, k)
-        got = (_union(discs), discs)
+        got = (_union(discs, budget), discs)
         if best is None or got[0] < best[0]:
             best = got
         if got[0] <= budget:
@@ -426,7 +431,7 @@ def cover_profile(profile: np.ndarray, radius: float | None = None, target: floa
     if best[0] > budget:
         def attempt(k: float):
             discs = _discs_over(Q, size / (math.sqrt(3) * k), MAX_CYLINDERS)
-            return None if discs is None else (_union(discs), discs)
+            return None if discs is None else (_union(discs, budget), discs)
 
         tiled = _search(attempt, budget)
         if tiled is not None and (tiled[0] <= budget or tiled[0] < best[0]):
