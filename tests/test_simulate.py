@@ -155,3 +155,26 @@ def test_sample_settings_file_is_the_defaults():
     sample = Path(__file__).resolve().parents[1] / "samples" / "sim.yaml"
     assert load_settings(sample) == SimSettings()
     assert load_settings(None, {"errors.initial_yaw_deg": 2.0}).errors.initial_yaw_deg == 2.0
+
+
+def test_turned_look_poses_keep_the_cup_over_the_foothold(climb):
+    # the fallback above the corrected foothold turns the module about its normal: the cup stays
+    # at the observation point, the camera (off the cup's axis) moves to another patch of glass
+    from bimclimb.kernels.se3 import invert
+    from bimclimb.robot import load_robot
+    from bimclimb.simulate.climb import Simulation
+
+    _, m, plan = climb
+    robot = load_robot()
+    sim = Simulation(m, plan, robot, FAST, seed=0)
+    T = np.array(plan.footholds[1].T_world_foothold)
+    above = sim.above(T, FAST.observe_offset)
+    c_end = invert(np.asarray(robot.modules.A.T_camera_end, float))[:3, 3]    # camera centre in the end frame
+    cams = []
+    for Tt in sim.turned(T):
+        assert np.allclose(Tt[:3, 3], above[:3, 3], atol=1e-12) and np.allclose(Tt[:3, 2], T[:3, 2], atol=1e-12)
+        cams.append(Tt[:3, :3] @ c_end + Tt[:3, 3])
+    cam0 = above[:3, :3] @ c_end + above[:3, 3]
+    off = np.hypot(*c_end[:2])
+    # turned by +-90 and 180 degrees: the camera sits sqrt(2) r and 2 r from where it was
+    assert np.allclose([np.linalg.norm(c - cam0) for c in cams], [np.sqrt(2) * off, np.sqrt(2) * off, 2 * off])

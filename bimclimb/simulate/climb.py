@@ -212,6 +212,18 @@ class Simulation:
         T[:3, 3] += offset * T[:3, 2]
         return T
 
+    def turned(self, T_world_foothold, angles_deg=(90.0, -90.0, 180.0)) -> list[np.ndarray]:
+        """The module at the observation point above the foothold, turned about its normal
+        (the I joint): the camera, off the cup's axis, looks at another patch of glass while
+        the cup stays over the foothold, so the last move stays short."""
+        T = self.above(T_world_foothold, self.settings.observe_offset)
+        out = []
+        for a in angles_deg:
+            R = np.eye(4)
+            R[:3, :3] = rotation_about([0.0, 0.0, 1.0], np.radians(a))
+            out.append(T @ R)
+        return out
+
     def look_poses(self, T_world_foothold, nearest: int = 3):
         """Poses of the swinging module that put its camera over one of the ``nearest`` map
         markers of the foothold's plane, at each of the ``retry_offsets`` off the glass (the
@@ -317,7 +329,8 @@ class Simulation:
                     ob2, q2 = views.first(est, corr.q_pre, "above corrected")
                     if ob2 is None:
                         above = [self.above(corr.T_world_foothold, off) for off in self.settings.above_offsets]
-                        ob2, q2 = views.any(est, above, corr.q_pre, "above corrected, further off")
+                        ob2, q2 = views.any(est, above + self.turned(corr.T_world_foothold), corr.q_pre,
+                                            "above corrected, further off", tries=8)
                     if ob2 is not None:
                         t0 = time.perf_counter()
                         est = tracker.fix(g, ob2.T_world_end, q2, st.base_module, 0.003)
