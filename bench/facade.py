@@ -45,12 +45,14 @@ GOAL_US = 60.0
 FLAT = 1.25
 
 
-def bare_pass(path: Path) -> tuple[float, int]:
+def bare_pass(path: Path, threads: int = 1) -> tuple[float, int]:
+    """Seconds to open ``path`` and mesh every IfcElement with ``threads`` kernel threads
+    (local coordinates, the fastest kernel), and the count meshed."""
     t0 = time.perf_counter()
     f = ifcopenshell.open(str(path))
     s = ifcopenshell.geom.settings()
     s.set("use-world-coords", False)
-    it = ifcopenshell.geom.iterator(s, f, 1, include=f.by_type("IfcElement"), geometry_library=KERNEL)
+    it = ifcopenshell.geom.iterator(s, f, threads, include=f.by_type("IfcElement"), geometry_library=KERNEL)
     n = 0
     if it.initialize():
         while True:

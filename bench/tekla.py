@@ -26,11 +26,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
-import ifcopenshell  # noqa: E402
-import ifcopenshell.geom  # noqa: E402
 from compile import hit_rate  # noqa: E402
+from facade import bare_pass  # noqa: E402
 
-from bimclimb.compiler.geometry import KERNEL  # noqa: E402
 from bimclimb.compiler.parallel import available_cores  # noqa: E402
 from bimclimb.compiler.pipeline import compile_model  # noqa: E402
 from bimclimb.io import write_map  # noqa: E402
@@ -38,23 +36,6 @@ from bimclimb.mapinfo import map_info  # noqa: E402
 
 TEKLA = ROOT.parent / "shared" / "data" / "ifc" / "tekla2019_Mini_Project.ifc"
 GOAL = 0.5
-
-
-def bare_pass(path: Path, threads: int = 1) -> tuple[float, int]:
-    """Seconds to open ``path`` and mesh every IfcElement with ``threads`` kernel threads."""
-    t0 = time.perf_counter()
-    f = ifcopenshell.open(str(path))
-    s = ifcopenshell.geom.settings()
-    s.set("use-world-coords", False)
-    it = ifcopenshell.geom.iterator(s, f, threads, include=f.by_type("IfcElement"), geometry_library=KERNEL)
-    n = 0
-    if it.initialize():
-        while True:
-            it.get()
-            n += 1
-            if not it.next():
-                break
-    return time.perf_counter() - t0, n
 
 
 def main() -> int:

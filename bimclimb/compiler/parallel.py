@@ -107,6 +107,24 @@ def spread(weights: Sequence[float], parts: int) -> list[list[int]]:
     return [sorted(b) for b in bins if b]
 
 
+def run_groups(fn: Callable[[Any], Any], items: Sequence[Any], groups: list[list[int]], weights: list[float],
+               jobs: int, progress: Callable[[int], None] | None = None) -> list:
+    """``fn`` over chunks of ``items``: the ``groups`` (lists of indices into ``items``, kept
+    whole) dealt into about ``3 x jobs`` chunks of equal ``weights`` (:func:`spread`), each
+    chunk in input order, run by :func:`run_chunks`; ``progress`` gets the count of items
+    done after each chunk.  The results in chunk order."""
+    bins = spread(weights, 3 * jobs)
+    chunks = [tuple(items[i] for i in sorted(i for b in bin_ for i in groups[b])) for bin_ in bins]
+    finished = [0]
+
+    def tick(i: int) -> None:
+        finished[0] += len(chunks[i])
+        if progress is not None:
+            progress(finished[0])
+
+    return run_chunks(fn, chunks, jobs, tick)
+
+
 def extract_frames(elements, kind: str, shapes: dict, progress: Callable[[int], None] | None = None,
                    jobs: int = 1) -> tuple[list, list]:
     """:func:`bimclimb.compiler.frames.extract_frames` over ``jobs`` workers: the elements
@@ -135,17 +153,8 @@ def extract_frames(elements, kind: str, shapes: dict, progress: Callable[[int], 
     weights = [cost[g] + 0.02 * len(groups[g]) for g in names]
     if sum(weights) < MIN_FRAME_WORK:
         return serial(elements, kind, shapes, progress)
-    bins = spread(weights, 3 * jobs)
-    chunks = [tuple(elements[i] for i in sorted(i for b in bin_ for i in groups[names[b]])) for bin_ in bins]
-    sizes = [len(c) for c in chunks]
-    finished = [0]
-
-    def tick(i: int) -> None:
-        finished[0] += sizes[i]
-        if progress is not None:
-            progress(finished[0])
-
-    results = run_chunks(lambda chunk: serial(chunk, kind, shapes), chunks, jobs, tick)
+    results = run_groups(lambda chunk: serial(chunk, kind, shapes), elements, [groups[g] for g in names], weights,
+                         jobs, progress)
     index = {info.guid: i for i, info in enumerate(elements)}
     outs = sorted((o for r in results for o in r[0]), key=lambda o: index[o.info.guid])
     issues = sorted((x for r in results for x in r[1]), key=lambda x: index.get(x.guid, -1))
@@ -167,18 +176,8 @@ def mesh_elements(model_file, elements, unit_scale: float, progress: Callable[[i
     groups: dict[object, list[int]] = {}
     for i, e in enumerate(elements):
         groups.setdefault(_shared_body(model_file.by_id(e.step_id)), []).append(i)
-    names = list(groups)
-    bins = spread([1.0 for _ in names], 3 * jobs)
-    chunks = [[elements[i] for i in sorted(i for b in bin_ for i in groups[names[b]])] for bin_ in bins]
-    sizes = [len(c) for c in chunks]
-    finished = [0]
-
-    def tick(i: int) -> None:
-        finished[0] += sizes[i]
-        if progress is not None:
-            progress(finished[0])
-
-    results = run_chunks(lambda chunk: serial(model_file, chunk, unit_scale, None, 1), chunks, jobs, tick)
+    results = run_groups(lambda chunk: serial(model_file, chunk, unit_scale, None, 1), elements,
+                         list(groups.values()), [1.0] * len(groups), jobs, progress)
     found = {g: m for r in results for g, m in r[0].items()}
     index = {e.guid: i for i, e in enumerate(elements)}
     meshes = {e.guid: found[e.guid] for e in elements if e.guid in found}
