@@ -208,17 +208,14 @@ class Corrector:
 
     def obstacles_near(self, T_world_base):
         """Frames (positions in the map) and wall triangles within the robot's reach of the base."""
-        from ..robot.collision import fan_triangles
+        from ..robot.collision import wall_triangles
 
         k = self.robot.kinematics
         c = np.asarray(T_world_base)[:3, 3]
         r = k.d_a + k.l_2 + k.l_3 + k.d_b + 0.2
         fi = self.index.frames_near(c, r)
         wi = self.index.walls_near(c, r)
-        tris = [fan_triangles(self.index.walls[int(w)].poly3) for w in wi]
-        tri = tuple(np.vstack([t[i] for t in tris]) if tris else np.zeros((0, 3)) for i in range(3))
-        tri_wall = np.concatenate([[int(w)] * len(t[0]) for w, t in zip(wi, tris)]) if tris else np.zeros(0, int)
-        return fi, (*tri, tri_wall)
+        return fi, wall_triangles([self.index.walls[int(w)].poly3 for w in wi], wi)
 
     def solve(self, T_world_base, T_world_target, base_module: str, q_hint=None):
         """(q, aligned target, tilt rad, reason) — IK from the base to the target turned into

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import PlanError
-from ..robot.collision import fan_triangles, robot_contact, segment_segment
+from ..robot.collision import robot_contact, segment_segment, wall_triangles
 from ..robot.kinematics import ik, link_frames, link_frames_batch
 from ..robot.model import RobotModel, load_robot
 from .format import Foothold, Plan, PlanReport, Step
@@ -435,9 +435,7 @@ class Planner:
         coplanar = [w for w in wi if same_plane and float(idx.walls[w].n @ n0) > 1 - 1e-9
                     and abs(float((idx.walls[w].poly3[0] - o0) @ n0)) < 1e-6]
         wi = [w for w in wi if w not in set(coplanar)]
-        tris = [fan_triangles(idx.walls[w].poly3) for w in wi]
-        walls = (*(np.vstack([t[i] for t in tris]) if tris else np.zeros((0, 3)) for i in range(3)),
-                 np.concatenate([[int(w)] * len(t[0]) for w, t in zip(wi, tris)]) if tris else np.zeros(0, int))
+        walls = wall_triangles([idx.walls[w].poly3 for w in wi], wi)
         return fi, walls, ((n0, o0) if coplanar else None)
 
     def _path_clear(self, T_base, base_module, ways, obstacles) -> float | None:

@@ -133,10 +133,6 @@ class WallIndex:
             g.markers2.append(g.to_uv(np.asarray(mk.corners, float)))
             g.marker_ids.append(mk.id)
         F = climbing_map.frames
-        self.frame_ids = np.array([f.id for f in F], dtype=int)
-        self.fp0 = np.array([f.p0 for f in F], float).reshape(-1, 3)
-        self.fp1 = np.array([f.p1 for f in F], float).reshape(-1, 3)
-        self.fr = np.array([f.radius for f in F], float)
         # the frames as collision shapes: a check their enveloping cylinders fail is decided by
         # their convex hulls where the map has them (map 1.1) -- far tighter for a flat section:
         # a 50 x 150 mm mullion's cylinder reaches 79 mm from its axis, its hull 25 mm across
@@ -146,8 +142,9 @@ class WallIndex:
         self.wall_radii = np.array([g.radius for g in self.walls])
         self.wall_normals = np.array([g.n for g in self.walls]).reshape(-1, 3)
         self.wall_tree = cKDTree(self.wall_centres) if self.walls else None
-        mid = (self.fp0 + self.fp1) / 2
-        self.frame_reach = np.linalg.norm(self.fp1 - self.fp0, axis=1) / 2 + self.fr
+        S = self.shapes
+        mid = (S.p0 + S.p1) / 2
+        self.frame_reach = np.linalg.norm(S.p1 - S.p0, axis=1) / 2 + S.r
         self.frame_tree = cKDTree(mid) if len(F) else None
         self.max_frame_reach = float(self.frame_reach.max()) if len(F) else 0.0
         self.max_wall_radius = float(self.wall_radii.max()) if self.walls else 0.0
@@ -164,7 +161,8 @@ class WallIndex:
         idx = np.array(self.frame_tree.query_ball_point(centre, radius + self.max_frame_reach), dtype=int)
         if len(idx) == 0:
             return idx
-        d = segment_segment(np.asarray(centre)[None], np.asarray(centre)[None], self.fp0[idx], self.fp1[idx]) - self.fr[idx]
+        S = self.shapes
+        d = segment_segment(np.asarray(centre)[None], np.asarray(centre)[None], S.p0[idx], S.p1[idx]) - S.r[idx]
         return idx[d < radius]
 
     def walls_near(self, centre, radius: float) -> np.ndarray:
@@ -218,7 +216,7 @@ class WallIndex:
             dmin = d[np.arange(len(uv)), j]
             worse = (dmin <= 0) & (why == 0)
             why = np.where(worse, 3, why)
-            which = np.where(worse, self.frame_ids[fi][j], which)
+            which = np.where(worse, self.shapes.ids[fi][j], which)
             slack = np.minimum(slack, dmin)
         reasons = []
         for w_, k in zip(why, which):

@@ -285,17 +285,7 @@ def _basis(z) -> np.ndarray:
 def hull_edges(faces) -> np.ndarray:
     """The distinct edges ``(e, 2)`` of triangles ``faces`` (k, 3), each once."""
     F = np.asarray(faces, int)
-    key = F.tobytes()
-    got = _EDGES.get(key)
-    if got is None:
-        got = np.unique(np.sort(np.vstack([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1), axis=0)
-        if len(_EDGES) > 4096:
-            _EDGES.clear()
-        _EDGES[key] = got
-    return got
-
-
-_EDGES: dict = {}
+    return np.unique(np.sort(np.vstack([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1), axis=0)
 
 
 def hull_slab_outline(vertices, faces, origin, n, u, v, lo: float, hi: float) -> np.ndarray | None:
@@ -354,19 +344,19 @@ class Obstacles:
 
     def wall_triangles(self):
         """The wall polygons as triangles ``(a, b, c, wall id of each)``."""
-        tris = [fan_triangles(p) for p in self.wall_polygons]
-        if not tris:
-            z = np.zeros((0, 3))
-            return z, z, z, np.zeros(0, int)
-        return (*(np.vstack([t[i] for t in tris]) for i in range(3)),
-                np.concatenate([[int(w)] * len(t[0]) for w, t in zip(self.wall_ids, tris)]))
+        return wall_triangles(self.wall_polygons, self.wall_ids)
 
 
-def robot_capsules(robot, frames_world) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """World capsules (p0 (k, 3), p1 (k, 3), radius (k,)) of the trunk for link frames
-    ``frames_world`` (six 4x4, from :func:`bimclimb.robot.kinematics.link_frames`)."""
-    P0, P1, R = trunk_capsules(robot, np.asarray(frames_world)[None])
-    return P0, P1, R
+def wall_triangles(polygons, ids):
+    """Convex wall polygons (each ``(n, 3)``) as one set of fan triangles ``(a, b, c, ids)``:
+    corners ``(t, 3)`` each and the id of the wall each triangle comes from (``walls`` of
+    :func:`robot_contact`)."""
+    tris = [fan_triangles(p) for p in polygons]
+    if not tris:
+        z = np.zeros((0, 3))
+        return z, z, z, np.zeros(0, int)
+    return (*(np.vstack([t[i] for t in tris]) for i in range(3)),
+            np.concatenate([[int(w)] * len(t[0]) for w, t in zip(ids, tris)]))
 
 
 def trunk_capsules(robot, F) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -381,18 +371,6 @@ def trunk_capsules(robot, F) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         P1.append(T[:, :3, :3] @ np.asarray(c.p1, float) + T[:, :3, 3])
         R.append(np.full(len(F), c.radius))
     return np.vstack(P0), np.vstack(P1), np.concatenate(R)
-
-
-def module_capsule(robot, module: str, T_world_module) -> tuple[np.ndarray, np.ndarray, float]:
-    """A capsule enclosing a suction module's body (a cylinder of footprint radius and module
-    height standing on the cup): axis from the cup centre up the normal, radius the footprint
-    radius; its end cap is allowed below the glass (walls are not checked against the
-    modules).  The checks use it as a quick bound and decide what it fails on the cylinder."""
-    m = getattr(robot.modules, module)
-    T = np.asarray(T_world_module)
-    z = T[:3, 2]
-    o = T[:3, 3]
-    return o, o + z * m.height, m.footprint_radius
 
 
 @dataclass(frozen=True)
