@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import math
+
 import numpy as np
 
 from ..aruco import corners_in_marker_frame
@@ -21,6 +23,14 @@ from ..kernels.tolerances import TOL
 from .classify import Issue, MarkerSpec
 from .geometry import Shape
 from .walls import LargeFaceFinder, PanelFaces
+
+
+_sum0 = np.add.reduce  # what ndarray.sum / .mean reduce with (the same order, the same bits)
+
+
+def _mean_rows(a: np.ndarray) -> np.ndarray:
+    """``a.mean(axis=0)`` of a float array, bit for bit, without the call overhead."""
+    return _sum0(a, axis=0) / a.shape[0]
 
 
 @dataclass(frozen=True)
@@ -52,9 +62,13 @@ def _marker_quads(spec: MarkerSpec, shape: Shape, finder: LargeFaceFinder):
 
 
 def _square_size(guid: str, quad: np.ndarray) -> float:
-    sides = np.linalg.norm(np.concatenate([quad[1:], quad[:1]]) - quad, axis=1)
-    diag = np.linalg.norm(quad[2] - quad[0]), np.linalg.norm(quad[3] - quad[1])
-    s = float(sides.mean())
+    # np.linalg.norm and .mean() spelt out: the same arithmetic (the same bits) without
+    # their per-call overhead, which on 4 x 3 arrays is most of the cost
+    edges = np.concatenate([quad[1:], quad[:1]]) - quad
+    sides = np.sqrt(_sum0(edges * edges, axis=1))
+    d0, d1 = quad[2] - quad[0], quad[3] - quad[1]
+    diag = math.sqrt(d0 @ d0), math.sqrt(d1 @ d1)
+    s = float(_sum0(sides) / sides.shape[0])
     if np.abs(sides - s).max() > TOL.marker_square or abs(diag[0] - diag[1]) > TOL.marker_square * 1.5:
         raise ModelError(
             f"marker {guid}: geometry is not a square (sides {', '.join(f'{x * 1000:.2f}' for x in sides)} mm)"
@@ -111,15 +125,15 @@ def extract_markers(
         if shape is None:
             continue
         (qa, na, oa), (qb, nb, ob) = _marker_quads(spec, shape, finder)
-        centre = np.vstack([qa, qb]).mean(axis=0)
+        centre = _mean_rows(np.concatenate([qa, qb]))
         host = None
         for pi, fi, face in index.near(centre):
             if abs(face.normal @ na) < 1.0 - 1e-4:
                 continue
             # the marker's visible face has the panel face's normal; its back face lies on it
             vis, back = ((qa, oa), (qb, ob)) if face.normal @ na > 0 else ((qb, ob), (qa, oa))
-            back_d = float(face.normal @ back[0].mean(axis=0) - face.offset)
-            vis_d = float(face.normal @ vis[0].mean(axis=0) - face.offset)
+            back_d = float(face.normal @ _mean_rows(back[0]) - face.offset)
+            vis_d = float(face.normal @ _mean_rows(vis[0]) - face.offset)
             if not (-1e-4 <= back_d <= TOL.marker_plane and vis_d > back_d):
                 continue
             if not _inside(face, centre, TOL.marker_margin):
@@ -152,15 +166,15 @@ def _order_corners(quad: np.ndarray, normal: np.ndarray, x_axis: np.ndarray) -> 
     placement's X axis (the marker image's right).  The edge direction nearest the
     projected X axis is taken as +x, so a placement a few degrees off still gives the order
     an installer expects."""
-    z = normal / np.linalg.norm(normal)
+    z = normal / math.sqrt(normal @ normal)
     x = x_axis - (x_axis @ z) * z
     if x @ x < 1e-18:  # X along the normal: fall back to the first edge
         x = quad[1] - quad[0]
     edges = np.concatenate([quad[1:], quad[:1]]) - quad
-    dirs = edges / np.sqrt((edges**2).sum(axis=1))[:, None]
+    dirs = edges / np.sqrt(_sum0(edges**2, axis=1))[:, None]
     x = dirs[int(np.argmax(dirs @ x))]  # snap to the nearest edge direction
     y = np.array([z[1] * x[2] - z[2] * x[1], z[2] * x[0] - z[0] * x[2], z[0] * x[1] - z[1] * x[0]])
-    rel = quad - quad.mean(axis=0)
+    rel = quad - _mean_rows(quad)
     u, v = rel @ x, rel @ y
     # TL, TR, BR, BL: the corners farthest along (-x+y), (x+y), (x-y), (-x-y)
     return quad[np.argmax(np.stack([v - u, u + v, u - v, -u - v]), axis=1)]

@@ -107,26 +107,43 @@ def _mesh_local_faces(mesh: Mesh) -> list[_LocalFace]:
 
 
 def _prism_local_faces(prism: Prism) -> list[_LocalFace]:
-    """The faces of a right prism, exactly: two caps and one quad per profile edge."""
+    """The faces of a right prism, exactly: two caps and one quad per profile edge.
+
+    The side faces' numbers are made for every edge at once (elementwise numpy, the same
+    bits as edge by edge); each face's arrays are rows of those, laid out in memory as
+    the per-edge arrays were (what the later matrix products see)."""
     P = prism.profile
     d = prism.depth
     k = P.shape[0]
     Pn = np.concatenate([P[1:], P[:1]])
     area2 = float((P[:, 0] * Pn[:, 1] - Pn[:, 0] * P[:, 1]).sum())
-    top = np.c_[P, np.full(k, d)]
-    bottom = np.c_[P, np.zeros(k)][::-1]
+    top = np.empty((k, 3))
+    top[:, :2] = P
+    top[:, 2] = d
+    bottom = np.empty((k, 3))
+    bottom[:, :2] = P
+    bottom[:, 2] = 0.0
     faces: list[_LocalFace] = [
         (np.array([0.0, 0.0, 1.0]), d, [(top, [])], 0.5 * area2),
-        (np.array([0.0, 0.0, -1.0]), 0.0, [(bottom, [])], 0.5 * area2),
+        (np.array([0.0, 0.0, -1.0]), 0.0, [(bottom[::-1], [])], 0.5 * area2),
     ]
     if prism.radius is None:
+        E = Pn - P
+        lengths = np.hypot(E[:, 0], E[:, 1])
+        N = np.zeros((k, 3))
+        N[:, 0] = E[:, 1] / lengths
+        N[:, 1] = -E[:, 0] / lengths
+        Q = np.empty((k, 4, 3))
+        Q[:, 0, :2] = P
+        Q[:, 1, :2] = Pn
+        Q[:, 2, :2] = Pn
+        Q[:, 3, :2] = P
+        Q[:, :2, 2] = 0.0
+        Q[:, 2:, 2] = d
+        sides = (lengths * d).tolist()
         for i in range(k):
-            a, b = P[i], P[(i + 1) % k]
-            e = b - a
-            length = float(np.hypot(*e))
-            n = np.array([e[1] / length, -e[0] / length, 0.0])
-            quad = np.array([[a[0], a[1], 0.0], [b[0], b[1], 0.0], [b[0], b[1], d], [a[0], a[1], d]])
-            faces.append((n, float(n[:2] @ a), [(quad, [])], length * d))
+            n = N[i]
+            faces.append((n, float(n[:2] @ P[i]), [(Q[i], [])], sides[i]))
     faces.sort(key=lambda f: -f[3])
     return faces
 
@@ -142,9 +159,9 @@ def _convex_local(face: _LocalFace) -> tuple[tuple[np.ndarray, float], ...]:
 def _face_extent(face: _LocalFace) -> tuple[np.ndarray, float, int]:
     """(centroid of the outer vertices, their largest distance from it, number of holes)
     of a local face; a rigid placement keeps the last two."""
-    allpts = np.vstack([outer for outer, _ in face[2]])
-    c = allpts.mean(axis=0)
-    return c, float(np.sqrt(((allpts - c) ** 2).sum(axis=1).max())), sum(len(h) for _, h in face[2])
+    allpts = np.concatenate([outer for outer, _ in face[2]])
+    c = np.add.reduce(allpts, axis=0) / allpts.shape[0]  # allpts.mean(axis=0), bit for bit
+    return c, float(np.sqrt(np.add.reduce((allpts - c) ** 2, axis=1).max())), sum(len(h) for _, h in face[2])
 
 
 def _to_world(face: _LocalFace, matrix: np.ndarray, parts=(), extent=None) -> FaceCandidate:

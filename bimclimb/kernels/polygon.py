@@ -178,17 +178,19 @@ def polygon_normal(polygon: np.ndarray) -> np.ndarray:
 def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise cross product of ``a, b: (n, 3)`` (several times faster than np.cross on
     small arrays)."""
-    return np.stack(
-        [a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2], a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]],
-        axis=1,
-    )
+    out = np.empty((a.shape[0], 3))  # what np.stack(..., axis=1) gives, without its overhead
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
 
 
 def polygon_area(polygon: np.ndarray) -> float:
     """Area of a planar polygon ``(k, 3)``."""
     p = np.asarray(polygon, dtype=float)
     q = np.concatenate([p[1:], p[:1]])
-    return 0.5 * float(np.linalg.norm(cross_rows(p, q).sum(axis=0)))
+    n = np.add.reduce(cross_rows(p, q), axis=0)
+    return 0.5 * math.sqrt(n.dot(n))  # np.linalg.norm(n), the same arithmetic
 
 
 def is_convex(polygon: np.ndarray, normal: np.ndarray, tol: float = TOL.collinear) -> bool:
@@ -197,7 +199,8 @@ def is_convex(polygon: np.ndarray, normal: np.ndarray, tol: float = TOL.collinea
     a = p - np.concatenate([p[-1:], p[:-1]])
     b = np.concatenate([p[1:], p[:1]]) - p
     turn = cross_rows(a, b) @ normal
-    scale = np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1)
+    # np.linalg.norm(., axis=1) spelt out (the same arithmetic, less overhead)
+    scale = np.sqrt(np.add.reduce(a * a, axis=1)) * np.sqrt(np.add.reduce(b * b, axis=1))
     return bool((turn >= -tol * scale).all())
 
 
