@@ -6,6 +6,8 @@ Deterministic: walls are ordered by (GlobalId, part), markers by (dictionary, id
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydantic import ValidationError
 
@@ -92,6 +94,28 @@ def _polygon_rows(polygons: list[np.ndarray]) -> list[list]:
     return out
 
 
+def _canonical_polygon_rows(polygons: list[np.ndarray]) -> list[list]:
+    """``_polygon_rows([canonical_polygon(p) for p in polygons])``, the same lists: every
+    vertex rounded (to 1e-9 m for the order, to ``DIGITS`` for the map) in one call each,
+    each polygon's lowest vertex found on those plain floats (lexsort's order: z, y, x, the
+    first of equals)."""
+    if not polygons:
+        return []
+    stacked = np.concatenate([np.asarray(p, dtype=float).reshape(-1, 3) for p in polygons])
+    keys = np.round(stacked, 9).tolist()
+    flat = _r(stacked)
+    out = []
+    at = 0
+    for p in polygons:
+        n = len(p)
+        ring = keys[at:at + n]
+        start = min(range(n), key=lambda i: (ring[i][2], ring[i][1], ring[i][0]))
+        rows = flat[at:at + n]
+        out.append(rows[start:] + rows[:start] if start else rows)
+        at += n
+    return out
+
+
 def _cylinder_rows(decompositions: list) -> list[list[dict] | None]:
     """Cylinder decompositions as map rows, every end and radius rounded in one call each."""
     present = [d for d in decompositions if d is not None]
@@ -115,6 +139,18 @@ def _unit(n: np.ndarray) -> list[float]:
     return _r(n / np.linalg.norm(n))
 
 
+def _unit_rows(normals: list[np.ndarray]) -> list[list[float]]:
+    """``[_unit(n) for n in normals]``, the same lists: each vector divided by its
+    ``np.linalg.norm`` (the same dot product), all rounded in one call."""
+    if not normals:
+        return []
+    units = []
+    for n in normals:
+        n = np.asarray(n, dtype=float).ravel()
+        units.append(n / math.sqrt(n.dot(n)))
+    return _r(np.array(units))
+
+
 def assemble(source: Source, walls: list[WallPart], markers: list[MarkerOut], frames: list[FrameOut]) -> ClimbingMap:
     walls = sorted(walls, key=lambda w: (w.info.guid, w.part))
     wall_ids: dict[tuple[int, int], list[int]] = {}
@@ -131,11 +167,14 @@ def assemble(source: Source, walls: list[WallPart], markers: list[MarkerOut], fr
     poses = _r(np.array([m.T_world_marker for m in markers], dtype=float).reshape(-1, 4, 4))
     for k, m in enumerate(markers):
         candidates = wall_ids.get((m.panel_index, m.face_index), [])
-        centre = m.corners.mean(axis=0)
-        wall_id = candidates[0] if len(candidates) == 1 else next(
-            (i for i in candidates if point_in_convex(centre, walls[i].polygon, walls[i].normal, 1e-6)),
-            candidates[0] if candidates else -1,
-        )
+        if len(candidates) == 1:
+            wall_id = candidates[0]
+        else:
+            centre = m.corners.mean(axis=0)
+            wall_id = next(
+                (i for i in candidates if point_in_convex(centre, walls[i].polygon, walls[i].normal, 1e-6)),
+                candidates[0] if candidates else -1,
+            )
         by_wall.setdefault(wall_id, []).append(m.spec.marker_id)
         marker_rows.append(
             {
@@ -152,7 +191,8 @@ def assemble(source: Source, walls: list[WallPart], markers: list[MarkerOut], fr
                 "fit_residual": float(np.round(m.residual, 12)),
             }
         )
-    polygons = _polygon_rows([canonical_polygon(w.polygon) for w in walls])
+    polygons = _canonical_polygon_rows([w.polygon for w in walls])
+    normals = _unit_rows([w.normal for w in walls])
     wall_rows = [
         {
             "id": i,
@@ -163,7 +203,7 @@ def assemble(source: Source, walls: list[WallPart], markers: list[MarkerOut], fr
             "curtain_wall": w.info.container,
             "storey": w.info.storey,
             "polygon": polygons[i],
-            "normal": _unit(w.normal),
+            "normal": normals[i],
             "area": round(w.area, DIGITS),
             "thickness": round(w.thickness, DIGITS),
             "side": w.side,

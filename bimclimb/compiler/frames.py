@@ -318,12 +318,15 @@ def _world_hulls(rows) -> list[HullMesh | None]:
     (thousands of members: per-element numpy calls would cost more than the rest)."""
     hulls: list[HullMesh | None] = [None] * len(rows)
     batches: dict[tuple, list[int]] = {}
+    hulled = [i for i, row in enumerate(rows) if not row[2].round and row[2].hull is not None]
+    # every placement's handedness in one call (np.linalg.det per 3 x 3 costs more than the rest)
+    mirrored = (np.linalg.det(np.stack([rows[i][3][:3, :3] for i in hulled])) < 0).tolist() if hulled else []
+    flips = dict(zip(hulled, mirrored))
     for i, (_, _, local, M) in enumerate(rows):
         if local.round:
             batches.setdefault(("round",), []).append(i)
         elif local.hull is not None:
-            mirrored = bool(np.linalg.det(M[:3, :3]) < 0)
-            batches.setdefault((id(local.hull.facets), local.hull.vertices.shape[0], mirrored), []).append(i)
+            batches.setdefault((id(local.hull.facets), local.hull.vertices.shape[0], flips[i]), []).append(i)
     for key, idx in batches.items():
         if key[0] == "round":
             cyls = [rows[i][1] for i in idx]
