@@ -260,9 +260,32 @@ def _allclose2(a: list, b: list) -> bool:
 
 
 def _simple_polygon(pts: np.ndarray) -> bool:
+    if _convex_ring(pts):  # most profiles: no need for shapely's general test
+        return True
     import shapely
 
     return bool(shapely.Polygon(pts).is_valid)
+
+
+def _convex_ring(pts: np.ndarray) -> bool:
+    """True when the ring ``pts: (k, 2)`` turns strictly left at every vertex and its edge
+    directions go round once (turns summing to 2 pi, not 4 pi as a star's): a convex
+    polygon, which is simple.  False leaves the question to shapely."""
+    P = pts.tolist()
+    k = len(P)
+    if not 3 <= k <= 64:
+        return False
+    total = 0.0
+    for i in range(k):
+        px, py = P[i - 1]
+        x, y = P[i]
+        nx, ny = P[i + 1 - k]
+        ax, ay, bx, by = x - px, y - py, nx - x, ny - y
+        cross = ax * by - ay * bx
+        if not cross > 0:
+            return False
+        total += math.atan2(cross, ax * bx + ay * by)
+    return abs(total - 2 * math.pi) < 1.0
 
 
 def _cto3d_content(op) -> tuple:
@@ -315,6 +338,7 @@ class PrismReader:
         self.by_content: dict[tuple, tuple | Exception] = {}
         self.content_hits = 0
         self.mapped: dict[int, tuple] = {}
+        self.mapped_by_content: dict[tuple, tuple] = {}
         self.sources: dict[int, tuple] = {}
         self.operators: dict[tuple, np.ndarray] = {}
         self.directions: dict[int, tuple] = {}
@@ -344,10 +368,16 @@ class PrismReader:
             inner_item, origin = self._source(source)
             target = item.get_argument(1)
             content = _cto3d_content(target)
-            op = self.operators.get(content)
-            if op is None:
-                op = self.operators[content] = _cto3d(target, self.scale)
-            hit = self.mapped[key] = (inner_item, op @ origin)
+            # exporters write one mapped item per occurrence, most with one operator: the
+            # product of a type's origin and an operator is made once
+            both = (source.id(), content)
+            hit = self.mapped_by_content.get(both)
+            if hit is None:
+                op = self.operators.get(content)
+                if op is None:
+                    op = self.operators[content] = _cto3d(target, self.scale)
+                hit = self.mapped_by_content[both] = (inner_item, op @ origin)
+            self.mapped[key] = hit
         return hit
 
     def _source(self, source) -> tuple:

@@ -123,13 +123,16 @@ def refuse_out_of_range(shapes: dict[str, Shape], elements: Sequence[ElementInfo
         return []
     guids = list(shapes)
     local_max: dict[str, float] = {}
+    array_max: dict[int, float] = {}  # by the local array: prisms of one profile share it
     extents = []
     for g in guids:
         s = shapes[g]
         ext = local_max.get(s.key)
         if ext is None:
             local = s.local if isinstance(s, Mesh) else s.profile
-            ext = float(np.abs(local).max(initial=0.0))
+            ext = array_max.get(id(local))
+            if ext is None:
+                ext = array_max[id(local)] = float(np.abs(local).max(initial=0.0))
             if not isinstance(s, Mesh):
                 ext = max(ext, abs(float(s.depth)), abs(float(s.radius or 0.0)))
             local_max[s.key] = ext

@@ -144,6 +144,8 @@ def face_polygons(
 def drop_collinear(pts: np.ndarray, tol: float = TOL.collinear) -> np.ndarray:
     """Remove vertices of a closed 2D ring ``(k, 2)`` that lie on the segment of their
     neighbours (and repeated vertices)."""
+    if 3 < pts.shape[0] <= _SMALL_RING and pts.ndim == 2 and pts.shape[1] == 2 and pts.dtype == np.float64:
+        return _drop_collinear_small(pts, tol)
     while pts.shape[0] > 3:
         prev = np.concatenate([pts[-1:], pts[:-1]])
         nxt = np.concatenate([pts[1:], pts[:1]])
@@ -157,6 +159,31 @@ def drop_collinear(pts: np.ndarray, tol: float = TOL.collinear) -> np.ndarray:
             break
         pts = np.delete(pts, int(np.flatnonzero(bad)[0]), axis=0)
     return pts
+
+
+def _drop_collinear_small(pts: np.ndarray, tol: float) -> np.ndarray:
+    """:func:`drop_collinear` of a short ring in plain floats: the same arithmetic, the same
+    vertices dropped (the first bad one each round), ``pts`` itself when none is."""
+    P = pts.tolist()
+    snap = TOL.snap
+    dropped = False
+    while len(P) > 3:
+        k = len(P)
+        bad = -1
+        for i in range(k):
+            px, py = P[i - 1]
+            x, y = P[i]
+            nx, ny = P[i + 1 - k]
+            ax, ay, bx, by = x - px, y - py, nx - x, ny - y
+            la = math.sqrt(ax * ax + ay * ay)
+            if abs(ax * by - ay * bx) <= tol * max(la * math.sqrt(bx * bx + by * by), 1e-300) or la < snap:
+                bad = i
+                break
+        if bad < 0:
+            break
+        del P[bad]
+        dropped = True
+    return np.array(P) if dropped else pts
 
 
 def polygon_normal(polygon: np.ndarray) -> np.ndarray:
