@@ -5,6 +5,7 @@ Classification goes by class, predefined type, aggregation and properties, never
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import ifcopenshell
@@ -85,6 +86,7 @@ def classify(model: LoadedModel, rules: Rules) -> Classification:
     container_of: dict[int, str] = {}
 
     never = _subtypes(f, NEVER)
+    kind = _Kinds(f)
 
     element_of: dict[int, object] = {}  # step id -> the element (not read again by id)
 
@@ -105,7 +107,7 @@ def classify(model: LoadedModel, rules: Rules) -> Classification:
             assign(el, "envelope")
     def container_guid(el) -> str | None:
         agg = storeys.parent.get(el.id())
-        return agg.get_argument(_GLOBAL_ID) if agg is not None and agg.is_a("IfcElement") else None
+        return agg.get_argument(_GLOBAL_ID) if agg is not None and kind(agg, "IfcElement") else None
 
     plate_types = _PredefinedTypes(f)
     for el in _by_type(f, "IfcPlate"):
@@ -115,7 +117,7 @@ def classify(model: LoadedModel, rules: Rules) -> Classification:
     stop = tuple(rules.panel_containers)
     for cls in rules.panel_containers:
         for host in _by_type(f, cls):
-            parts = [p for p in storeys.parts(host, stop) if p.is_a("IfcElement")]
+            parts = [p for p in storeys.parts(host, stop, kind) if kind(p, "IfcElement")]
             if not parts:
                 if rules.body_walls and host.Representation is not None and _has_body(host):
                     assign(host, "body_wall")
@@ -125,7 +127,7 @@ def classify(model: LoadedModel, rules: Rules) -> Classification:
                 pid = part.id()
                 if pid in storeys.children and part.get_argument(_REPRESENTATION) is None:
                     continue  # a grouping aggregate (e.g. IfcElementAssembly): its parts count
-                if part.is_a("IfcPlate"):
+                if kind(part, "IfcPlate"):
                     assign(part, "wall", host_guid)
                 elif pid not in role or role[pid] == "envelope":
                     assign(part, "frame", host_guid)
@@ -158,12 +160,13 @@ def classify(model: LoadedModel, rules: Rules) -> Classification:
     selected = set(role) | marker_ids
     ignored: dict[str, int] = {}
     context: list[int] = []
+    features = kind.of("IfcFeatureElement")
     for el in f.by_type("IfcElement"):
         eid = el.id()
         if eid not in selected:
             name = el.is_a()
             ignored[name] = ignored.get(name, 0) + 1
-            if not el.is_a("IfcFeatureElement") and el.get_argument(_PLACEMENT) is not None and eid not in storeys.parent:
+            if name not in features and el.get_argument(_PLACEMENT) is not None and eid not in storeys.parent:
                 context.append(eid)
     context += [s.id() for s in f.by_type("IfcSpace") if s.ObjectPlacement is not None]
     step = max(1, len(context) // CONTEXT_SAMPLES)
@@ -224,9 +227,34 @@ class _PredefinedTypes:
         return value
 
 
+class _Kinds:
+    """``el.is_a(cls)`` through the set of ``cls`` and its subtypes' names, made once per
+    class: ``el.is_a()`` and a set look-up cost a third of the schema walk of ``is_a(cls)``."""
+
+    def __init__(self, f: ifcopenshell.file):
+        self.f = f
+        self.sets: dict[tuple[str, ...], frozenset[str]] = {}
+
+    def of(self, *classes: str) -> frozenset[str]:
+        found = self.sets.get(classes)
+        if found is None:
+            found = self.sets[classes] = _schema_subtypes(self.f.schema_identifier, classes)
+        return found
+
+    def __call__(self, el, cls: str) -> bool:
+        return el.is_a() in self.of(cls)
+
+
 def _subtypes(f: ifcopenshell.file, classes) -> set[str]:
-    """Names of ``classes`` and all their subtypes in the file's schema."""
-    schema = ifcopenshell.schema_by_name(f.schema_identifier)
+    """Names of ``classes`` and all their subtypes in the file's schema (a copy: the
+    caller may change it)."""
+    return set(_schema_subtypes(f.schema_identifier, tuple(classes)))
+
+
+@functools.lru_cache(maxsize=256)
+def _schema_subtypes(schema_identifier: str, classes: tuple[str, ...]) -> frozenset[str]:
+    """:func:`_subtypes`, walked once per schema and classes (a schema never changes)."""
+    schema = ifcopenshell.schema_by_name(schema_identifier)
     out: set[str] = set()
 
     def walk(decl) -> None:
@@ -239,7 +267,7 @@ def _subtypes(f: ifcopenshell.file, classes) -> set[str]:
             walk(schema.declaration_by_name(cls))
         except Exception:
             continue
-    return out
+    return frozenset(out)
 
 
 def _by_type(f: ifcopenshell.file, cls: str):
@@ -288,15 +316,16 @@ class _StoreyLookup:
                 self.children.setdefault(whole.id(), []).append(el)
         self.cache: dict[int, str | None] = {}
 
-    def parts(self, whole, stop: tuple[str, ...] = ()) -> list:
+    def parts(self, whole, stop: tuple[str, ...] = (), kind: "_Kinds | None" = None) -> list:
         """Every part aggregated by ``whole``, at any depth (depth first, by step id),
         without entering parts that are themselves of a ``stop`` class (a curtain wall
         nested in a curtain wall owns its own parts)."""
         out = []
         stack = sorted(self.children.get(whole.id(), ()), key=lambda e: -e.id())
+        stopped = kind.of(*stop) if kind is not None else None
         while stack:
             el = stack.pop()
-            if any(el.is_a(c) for c in stop):
+            if (el.is_a() in stopped) if stopped is not None else any(el.is_a(c) for c in stop):
                 continue
             out.append(el)
             stack.extend(sorted(self.children.get(el.id(), ()), key=lambda e: -e.id()))
