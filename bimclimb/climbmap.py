@@ -36,6 +36,7 @@ def _compact(value: Any) -> str:
 # of; a string those fixes could touch goes in as a placeholder (control characters, which no
 # placeholder-free text then holds) and comes out as the stdlib's text of it
 _UNSAFE_TEXT = re.compile(r'[\x00-\x1f",:\\]|e-|0\.0000')
+_PLACEHOLDER_TEXT = re.compile(r'"\\u0001(\d+)\\u0001"')
 _ORJSON_SMALL = re.compile(rb"0\.0000\d+")  # (a literal start: the regex engine skips ahead)
 _ORJSON_EXPONENT = re.compile(rb"e-(\d)(?!\d)")
 
@@ -50,9 +51,9 @@ def _python_float(m: "re.Match[bytes]") -> bytes:
 def _compact_many(entries: list[dict[str, Any]]) -> list[str]:
     """``[_compact(e) for e in entries]``, the same text, through orjson (several times
     faster).  Only top-level strings are checked: the nested hull and cylinder models hold
-    numbers only (a test keeps that true).  The entries holding no string the fixes could
-    touch are encoded and fixed in one text; the others (e.g. Revit's ``Family:Type``
-    names) one by one, their strings set aside as placeholders."""
+    numbers only (a test keeps that true).  Every entry is encoded into one text and fixed
+    there; a string the fixes could touch (e.g. Revit's ``Family:Type`` names) goes in as a
+    placeholder and comes back, line by line, as the stdlib's text of it."""
     try:
         import orjson
     except ImportError:  # a declared dependency; the stdlib encoder gives the same text
@@ -60,6 +61,7 @@ def _compact_many(entries: list[dict[str, Any]]) -> list[str]:
     out: list[str | None] = [None] * len(entries)
     fast: list[int] = []
     blobs: list[bytes] = []
+    aside: dict[int, list[str]] = {}  # entry -> the stdlib's text of each placeholder's string
     unsafe = _UNSAFE_TEXT.search
     # the entries holding a string to set aside: one search over each key's strings first
     # (joined by spaces: no pattern matches across one)
@@ -72,50 +74,34 @@ def _compact_many(entries: list[dict[str, Any]]) -> list[str]:
     dumps = orjson.dumps
     for i, e in enumerate(entries):
         if i in marked or (i and e.keys() != keys):
-            out[i] = _compact_aside(e, dumps)
-            continue
+            e = dict(e)
+            texts = []
+            for k, v in e.items():
+                if type(v) is str and unsafe(v):
+                    # control characters, which no placeholder-free text then holds
+                    e[k] = f"\x01{len(texts)}\x01"
+                    texts.append(json.dumps(v, ensure_ascii=False))
+            if texts:
+                aside[i] = texts
         try:
             blobs.append(dumps(e))
             fast.append(i)
         except TypeError:  # e.g. an integer beyond 64 bits
-            out[i] = _compact(e)
+            aside.pop(i, None)
+            out[i] = _compact(entries[i])
     if blobs:
-        for i, line in zip(fast, _orjson_fixed(b"\n".join(blobs)).decode("utf-8").split("\n")):
-            out[i] = line
+        text = b"\n".join(blobs)
+        small, exponent = b"0.0000" in text, b"e-" in text  # (on the shorter text: the same answer)
+        text = text.replace(b",", b", ").replace(b":", b": ")
+        if small:
+            text = _ORJSON_SMALL.sub(_python_float, text)
+        if exponent:
+            text = _ORJSON_EXPONENT.sub(rb"e-0\1", text)
+        for i, line in zip(fast, text.decode("utf-8").split("\n")):
+            texts = aside.get(i)
+            # one pass over the line (a string put back is not searched again)
+            out[i] = _PLACEHOLDER_TEXT.sub(lambda m: texts[int(m.group(1))], line) if texts else line
     return out  # type: ignore[return-value]
-
-
-def _orjson_fixed(text: bytes) -> bytes:
-    """orjson's text of entries holding no unsafe string, with :func:`_compact`'s
-    separators and Python's float repr."""
-    small, exponent = b"0.0000" in text, b"e-" in text  # (on the shorter text: the same answer)
-    text = text.replace(b",", b", ").replace(b":", b": ")
-    if small:
-        text = _ORJSON_SMALL.sub(_python_float, text)
-    if exponent:
-        text = _ORJSON_EXPONENT.sub(rb"e-0\1", text)
-    return text
-
-
-def _compact_aside(entry: dict[str, Any], dumps) -> str:
-    """:func:`_compact` of one entry through orjson, each string the fixes could touch set
-    aside as a placeholder (control characters, which no placeholder-free text then holds)
-    and put back as the stdlib's text of it."""
-    e = dict(entry)
-    texts: list[str] = []
-    for k, v in e.items():
-        if type(v) is str and _UNSAFE_TEXT.search(v):
-            e[k] = f"\x01{len(texts)}\x01"
-            texts.append(json.dumps(v, ensure_ascii=False))
-    try:
-        blob = dumps(e)
-    except TypeError:  # e.g. an integer beyond 64 bits
-        return _compact(entry)
-    line = _orjson_fixed(blob).decode("utf-8")
-    return _PLACEHOLDER_TEXT.sub(lambda m: texts[int(m.group(1))], line) if texts else line
-
-
-_PLACEHOLDER_TEXT = re.compile(r'"\\u0001(\d+)\\u0001"')
 
 _Model = FormatModel  # a map holds finite numbers only (NaN / Infinity are refused)
 

@@ -25,7 +25,9 @@ def _float(rng: random.Random) -> float:
 
 
 TEXTS = ["plain", "Level 1", "Façade — Süd", "a, b", "k: v", 'say "hi"', "back\\slash", "line\nbreak", "tab\t",
-         "e-5", "x0.00001", "1e-07", "\u2028", "日本語", "", "2L0ATg5XLJOOoudDcAJx40", "j5-KeDB", "\x7f"]
+         "e-5", "x0.00001", "1e-07", "\u2028", "日本語", "", "2L0ATg5XLJOOoudDcAJx40", "j5-KeDB", "\x7f",
+         # what a placeholder looks like, raw and escaped: put back once, never searched again
+         "\x010\x01", "\x011\x01", '"\\u00011\\u0001"', "Rectangular Mullion:50 x 150mm", "a:b,c:d"]
 
 
 @pytest.mark.parametrize("seed", range(5))
