@@ -283,8 +283,8 @@ def _canonical_parts(P0: np.ndarray, P1: np.ndarray, r: np.ndarray) -> tuple[np.
     P0, P1 = np.where(swap[..., None], P1, P0), np.where(swap[..., None], P0, P1)
     q0, q1 = np.round(P0, 9), np.round(P1, 9)
     order = np.lexsort((np.round(r, 9), q1[..., 0], q1[..., 1], q1[..., 2], q0[..., 0], q0[..., 1], q0[..., 2]), axis=-1)
-    take = order[..., None]
-    return np.take_along_axis(P0, take, axis=-2), np.take_along_axis(P1, take, axis=-2), np.take_along_axis(r, order, axis=-1)
+    rows = np.arange(order.shape[0])[:, None]  # (take_along_axis's fancy indexing, spelt out)
+    return P0[rows, order], P1[rows, order], np.asarray(r)[rows, order]
 
 
 def _world_parts(rows) -> list[Parts | None]:

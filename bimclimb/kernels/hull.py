@@ -254,18 +254,21 @@ def canonical_batch(V: np.ndarray, groups: tuple[np.ndarray, ...], digits: int =
     """:meth:`HullMesh.canonical` of E hulls sharing one facet structure at once:
     ``V: (E, m, 3)`` their vertices, ``groups`` their facet groups; returns the sorted
     vertices ``(E, m, 3)`` and triangles ``(E, t, 3)``."""
+    # (np.take_along_axis / put_along_axis spelt out as the fancy indexing they do: the
+    # same arrays, without their per-call overhead, which is most of the cost on a few hulls)
     E, m, _ = V.shape
     q = np.round(V, digits)
     order = np.lexsort((q[:, :, 0], q[:, :, 1], q[:, :, 2]), axis=-1)
     rank = np.empty_like(order)
-    np.put_along_axis(rank, order, np.broadcast_to(np.arange(m), (E, m)), axis=1)
-    rows = np.arange(E)[:, None, None]
+    rows2 = np.arange(E)[:, None]
+    rank[rows2, order] = np.arange(m)
+    rows = rows2[:, :, None]
     tris = []
     for group in groups:
         k, s = group.shape
         P = rank[rows, group[None]]  # (E, k, s)
         first = np.argmin(P, axis=2)
-        P = np.take_along_axis(P, (first[:, :, None] + np.arange(s)) % s, axis=2)
+        P = P[rows, np.arange(k)[None, :, None], (first[:, :, None] + np.arange(s)) % s]
         fan = np.arange(1, s - 1)
         T = np.empty((E, k, s - 2, 3), dtype=P.dtype)
         T[..., 0] = P[:, :, :1]
@@ -274,8 +277,8 @@ def canonical_batch(V: np.ndarray, groups: tuple[np.ndarray, ...], digits: int =
         tris.append(T.reshape(E, -1, 3))
     F = np.concatenate(tris, axis=1) if len(tris) > 1 else tris[0]
     idx = np.lexsort((F[:, :, 2], F[:, :, 1], F[:, :, 0]), axis=-1)
-    F = np.take_along_axis(F, idx[:, :, None], axis=1)
-    Vs = np.take_along_axis(V, order[:, :, None], axis=1)
+    F = F[rows2, idx]
+    Vs = V[rows2, order]
     return Vs, F
 
 
@@ -294,15 +297,19 @@ def cylinder_hulls_batch(p0: np.ndarray, p1: np.ndarray, radius: np.ndarray, sid
         (qb[:, 1] == qa[:, 1]) & (qb[:, 0] < qa[:, 0]))))
     a[swap], b[swap] = b[swap], a[swap].copy()
     d = b - a
-    L = np.linalg.norm(d, axis=1)
+    # np.linalg.norm(., axis=1) and np.cross spelt out: the same arithmetic, less overhead
+    L = np.sqrt(np.add.reduce(d * d, axis=1))
     n = d / np.where(L > 0, L, 1.0)[:, None]
     n[L == 0] = (0.0, 0.0, 1.0)
     # plane_basis, vectorised
     u = np.where((np.abs(n[:, 0]) < 0.9)[:, None],
                  np.stack([np.zeros_like(L), -n[:, 2], n[:, 1]], axis=1),
                  np.stack([n[:, 2], np.zeros_like(L), -n[:, 0]], axis=1))
-    u /= np.linalg.norm(u, axis=1, keepdims=True)
-    v = np.cross(n, u)
+    u /= np.sqrt(np.add.reduce(u * u, axis=1, keepdims=True))
+    v = np.empty_like(n)
+    v[:, 0] = n[:, 1] * u[:, 2] - n[:, 2] * u[:, 1]
+    v[:, 1] = n[:, 2] * u[:, 0] - n[:, 0] * u[:, 2]
+    v[:, 2] = n[:, 0] * u[:, 1] - n[:, 1] * u[:, 0]
     P = _unit_polygon(sides)
     k = P.shape[0]
     local = np.zeros((len(L), 2 * k, 3))
