@@ -117,6 +117,8 @@ def extract_markers(
     marker, or two markers with one id in one dictionary."""
     issues: list[Issue] = []
     solved: list[tuple] = []
+    if not markers:
+        return [], issues
     finder = finder or LargeFaceFinder()
     index = _FaceIndex(panels)
     for spec in markers:
@@ -173,11 +175,24 @@ def _order_corners(quad: np.ndarray, normal: np.ndarray, x_axis: np.ndarray) -> 
     edges = np.concatenate([quad[1:], quad[:1]]) - quad
     dirs = edges / np.sqrt(_sum0(edges**2, axis=1))[:, None]
     x = dirs[int(np.argmax(dirs @ x))]  # snap to the nearest edge direction
-    y = np.array([z[1] * x[2] - z[2] * x[1], z[2] * x[0] - z[0] * x[2], z[0] * x[1] - z[1] * x[0]])
+    (zx, zy, zz), (xx, xy, xz) = z.tolist(), x.tolist()  # (plain floats: the same products)
+    y = np.array([zy * xz - zz * xy, zz * xx - zx * xz, zx * xy - zy * xx])
     rel = quad - _mean_rows(quad)
-    u, v = rel @ x, rel @ y
+    u, v = (rel @ x).tolist(), (rel @ y).tolist()
     # TL, TR, BR, BL: the corners farthest along (-x+y), (x+y), (x-y), (-x-y)
-    return quad[np.argmax(np.stack([v - u, u + v, u - v, -u - v]), axis=1)]
+    return quad[[_argmax([b - a for a, b in zip(u, v)]), _argmax([a + b for a, b in zip(u, v)]),
+                 _argmax([a - b for a, b in zip(u, v)]), _argmax([-a - b for a, b in zip(u, v)])]]
+
+
+def _argmax(values: list[float]) -> int:
+    """``np.argmax`` of a short list: the first largest (the first NaN, if any)."""
+    best = 0
+    for i, value in enumerate(values):
+        if value != value:
+            return i
+        if value > values[best]:
+            best = i
+    return best
 
 
 def _check_unique(markers: list[MarkerOut]) -> None:
