@@ -13,6 +13,7 @@ encloses it (:mod:`bimclimb.kernels.decompose`).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 from dataclasses import dataclass
@@ -192,8 +193,10 @@ def _analyse(shape: Shape, profiles: dict[str, list | None]) -> _Local:
         hull = flat.with_depth(shape.depth)
         vol = area * shape.depth
         parts = None
-        if c.volume > DECOMPOSE_ABOVE * vol:
-            if abs(c.axis[2]) > 1 - 1e-12:
+        d = c.p1 - c.p0
+        length = math.sqrt(d.dot(d))  # c.length and c.volume, c.axis below: the same arithmetic
+        if float(np.pi * c.radius**2 * length) > DECOMPOSE_ABOVE * vol:
+            if abs((d / length if length > 0 else _Z)[2]) > 1 - 1e-12:
                 # discs over the profile: one cover serves every depth of the profile
                 dkey = "discs/" + pkey
                 if dkey not in profiles:
@@ -217,6 +220,9 @@ def _analyse(shape: Shape, profiles: dict[str, list | None]) -> _Local:
     if parts is not None and _total(parts) >= c.volume:
         parts = None  # no better than the one cylinder
     return _Local(c, hull, None if parts is None else tuple(parts))
+
+
+_Z = np.array([0.0, 0.0, 1.0])
 
 
 def _moved(c: Cylinder, R: np.ndarray, t: np.ndarray) -> Cylinder:
