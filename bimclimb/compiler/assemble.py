@@ -165,6 +165,7 @@ def assemble(source: Source, walls: list[WallPart], markers: list[MarkerOut], fr
     # every marker's corners and pose rounded in one call each (thousands of markers)
     corners = _r(np.array([m.corners for m in markers], dtype=float).reshape(-1, 4, 3))
     poses = _r(np.array([m.T_world_marker for m in markers], dtype=float).reshape(-1, 4, 4))
+    residuals = np.round(np.array([m.residual for m in markers], dtype=float), 12).tolist()
     for k, m in enumerate(markers):
         candidates = wall_ids.get((m.panel_index, m.face_index), [])
         if len(candidates) == 1:
@@ -188,7 +189,7 @@ def assemble(source: Source, walls: list[WallPart], markers: list[MarkerOut], fr
                 "storey": m.spec.info.storey,
                 "corners": corners[k],
                 "T_world_marker": poses[k],
-                "fit_residual": float(np.round(m.residual, 12)),
+                "fit_residual": residuals[k],
             }
         )
     polygons = _canonical_polygon_rows([w.polygon for w in walls])
