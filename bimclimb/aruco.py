@@ -52,6 +52,11 @@ _CORNER_SIGNS = np.array([[-1.0, 1.0], [1.0, 1.0], [1.0, -1.0], [-1.0, -1.0]])
 def canonical_name(name: str) -> str | None:
     """OpenCV's spelling of the dictionary ``name`` (``DICT_`` prefix and case optional),
     or None when it is not an OpenCV predefined dictionary."""
+    return _canonical_name(name) if type(name) is str else _canonical_name.__wrapped__(name)
+
+
+@lru_cache(maxsize=1024)  # (a compile asks once per marker, of a few names)
+def _canonical_name(name: str) -> str | None:
     key = name.strip()
     if not key.upper().startswith("DICT_"):
         key = "DICT_" + key
