@@ -94,6 +94,16 @@ class _FaceIndex:
         return [self.entries[i] for i in sorted(self.tree.query_ball_point(point, self.radius + 0.01))]
 
 
+def _far_from(face, point: np.ndarray, margin: float) -> bool:
+    """True when ``point`` projected on the face's plane lies clearly beyond the disc about
+    its centroid holding all its polygons (``face.radius``) grown by ``margin``: then
+    :func:`_inside` is False (the neighbouring panels of a flat façade, cheaply)."""
+    d = point - face.centroid
+    dn = float(d @ face.normal)
+    reach = (face.radius + margin) * 1.001 + 1e-6  # slack well above rounding
+    return float(d @ d) - dn * dn > reach * reach
+
+
 def _inside(face, point: np.ndarray, margin: float) -> bool:
     """The point projected on the face lies in one of its polygons (not in a hole)."""
     basis = plane_basis(face.normal)
@@ -128,17 +138,19 @@ def extract_markers(
             continue
         (qa, na, oa), (qb, nb, ob) = _marker_quads(spec, shape, finder)
         centre = _mean_rows(np.concatenate([qa, qb]))
+        means = {id(qa): _mean_rows(qa), id(qb): _mean_rows(qb)}
         host = None
         for pi, fi, face in index.near(centre):
-            if abs(face.normal @ na) < 1.0 - 1e-4:
+            facing = face.normal @ na
+            if abs(facing) < 1.0 - 1e-4:
                 continue
             # the marker's visible face has the panel face's normal; its back face lies on it
-            vis, back = ((qa, oa), (qb, ob)) if face.normal @ na > 0 else ((qb, ob), (qa, oa))
-            back_d = float(face.normal @ _mean_rows(back[0]) - face.offset)
-            vis_d = float(face.normal @ _mean_rows(vis[0]) - face.offset)
+            vis, back = ((qa, oa), (qb, ob)) if facing > 0 else ((qb, ob), (qa, oa))
+            back_d = float(face.normal @ means[id(back[0])] - face.offset)
+            vis_d = float(face.normal @ means[id(vis[0])] - face.offset)
             if not (-1e-4 <= back_d <= TOL.marker_plane and vis_d > back_d):
                 continue
-            if not _inside(face, centre, TOL.marker_margin):
+            if _far_from(face, centre, TOL.marker_margin) or not _inside(face, centre, TOL.marker_margin):
                 continue
             host = (pi, fi, face, vis[0])
             break
