@@ -295,6 +295,18 @@ def building_centre(shapes, context: np.ndarray) -> np.ndarray:
 def _reference_points(shapes, context: np.ndarray) -> np.ndarray:
     """``(n, 3)``: every selected element's vertex centroid and the placement origins of the
     other building elements (what the building's centre is taken from)."""
-    points = [shape.centroid for shape in shapes.values()]
-    points.extend(context)
-    return np.array(points, dtype=float).reshape(-1, 3)
+    from .extrusions import Prism
+
+    found = list(shapes.values())
+    points = np.empty((len(found), 3))
+    prisms = [i for i, s in enumerate(found) if isinstance(s, Prism) and s.centre is not None]
+    if prisms:  # Prism.centroid for all of them at once (elementwise: the same numbers)
+        M = np.array([found[i].matrix for i in prisms], dtype=float)
+        C = np.array([found[i].centre for i in prisms], dtype=float)
+        Z = 0.5 * np.array([found[i].depth for i in prisms], dtype=float)
+        points[prisms] = M[:, :3, 0] * C[:, :1] + M[:, :3, 1] * C[:, 1:] + M[:, :3, 2] * Z[:, None] + M[:, :3, 3]
+    done = set(prisms)
+    for i, shape in enumerate(found):
+        if i not in done:
+            points[i] = shape.centroid
+    return np.concatenate([points, np.asarray(context, dtype=float).reshape(-1, 3)])
