@@ -9,6 +9,7 @@ becomes one or more convex polygons, counter-clockwise about the outward normal.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,7 +28,8 @@ class FaceCandidate:
 
     normal: np.ndarray  # (3,) unit, out of the solid
     offset: float  # plane: normal . x = offset
-    polygons: tuple[tuple[np.ndarray, tuple[np.ndarray, ...]], ...]  # (outer (k,3), holes)
+    #: the face's polygons [(outer (k, 3), [holes])] in the shape's local frame (``matrix``)
+    local_polygons: list
     area: float
     centroid: np.ndarray  # (3,)
     #: the face split into convex polygons (CCW about normal) with their areas, in the
@@ -37,6 +39,14 @@ class FaceCandidate:
     holes: int = 0
     #: largest distance of an outer vertex from the centroid (m)
     radius: float = 0.0
+
+    @functools.cached_property
+    def polygons(self) -> tuple[tuple[np.ndarray, tuple[np.ndarray, ...]], ...]:
+        """(outer (k, 3), holes) in world coordinates (made when first asked: most panels'
+        faces are never looked at)."""
+        R, t = self.matrix[:3, :3], self.matrix[:3, 3]
+        RT = R.T
+        return tuple((outer @ RT + t, tuple(h @ RT + t for h in hs)) for outer, hs in self.local_polygons)
 
     @property
     def parts(self) -> tuple[tuple[np.ndarray, float], ...]:
@@ -170,12 +180,10 @@ def _to_world(face: _LocalFace, matrix: np.ndarray, parts=(), extent=None) -> Fa
     R = matrix[:3, :3]
     t = matrix[:3, 3]
     n = R @ n_local
-    RT = R.T
-    world = tuple((outer @ RT + t, tuple(h @ RT + t for h in hs)) for outer, hs in polys)
     return FaceCandidate(
         normal=n,
         offset=float(offset + n @ t),
-        polygons=world,
+        local_polygons=polys,
         area=float(area),  # a rigid placement keeps areas
         centroid=R @ c_local + t,
         local_parts=parts,
