@@ -186,8 +186,9 @@ def _profile_points(profile, scale: float) -> tuple[np.ndarray, float | None, st
         r = profile.get_argument(3) * scale
         if r <= 0:
             raise _Unsupported("empty circle")
-        a = np.linspace(0.0, 2 * np.pi, 64, endpoint=False)
-        pts = np.c_[r * np.cos(a), r * np.sin(a)]
+        pts = np.empty((64, 2))  # what np.c_[r cos a, r sin a] gives, without its overhead
+        pts[:, 0] = r * _CIRCLE_COS
+        pts[:, 1] = r * _CIRCLE_SIN
         radius = r
     elif cls == "IfcArbitraryClosedProfileDef":
         curve = profile.get_argument(_PROFILE_CURVE)
@@ -221,6 +222,9 @@ def _profile_points(profile, scale: float) -> tuple[np.ndarray, float | None, st
     pts.setflags(write=False)  # shared by every prism of equal profile
     return pts, radius, key, tuple(float(v) for v in pts.mean(axis=0))
 
+
+_CIRCLE_ANGLES = np.linspace(0.0, 2 * np.pi, 64, endpoint=False)
+_CIRCLE_COS, _CIRCLE_SIN = np.cos(_CIRCLE_ANGLES), np.sin(_CIRCLE_ANGLES)
 
 # attribute positions: IfcParameterizedProfileDef (ProfileType, ProfileName, Position, ...),
 # IfcRectangleProfileDef (..., XDim, YDim), IfcCircleProfileDef (..., Radius),
