@@ -146,6 +146,11 @@ def drop_collinear(pts: np.ndarray, tol: float = TOL.collinear) -> np.ndarray:
     neighbours (and repeated vertices)."""
     if 3 < pts.shape[0] <= _SMALL_RING and pts.ndim == 2 and pts.shape[1] == 2 and pts.dtype == np.float64:
         return _drop_collinear_small(pts, tol)
+    return _drop_collinear_arrays(pts, tol)
+
+
+def _drop_collinear_arrays(pts: np.ndarray, tol: float) -> np.ndarray:
+    """:func:`drop_collinear` in numpy (long rings)."""
     while pts.shape[0] > 3:
         prev = np.concatenate([pts[-1:], pts[:-1]])
         nxt = np.concatenate([pts[1:], pts[:1]])
