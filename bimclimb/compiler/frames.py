@@ -293,6 +293,12 @@ def _canonical_parts(P0: np.ndarray, P1: np.ndarray, r: np.ndarray) -> tuple[np.
     return P0[rows, order], P1[rows, order], np.asarray(r)[rows, order]
 
 
+def _stacked(arrays: list[np.ndarray]) -> np.ndarray:
+    """``np.stack(arrays)`` of equal-shape float arrays: the same array, without its per-array
+    checks (most of its cost on a few dozen small ones)."""
+    return np.array(arrays, dtype=float)
+
+
 def _world_parts(rows) -> list[Parts | None]:
     """Every row's decomposition in world coordinates; the disc covers of one profile in
     one batch."""
@@ -309,7 +315,7 @@ def _world_parts(rows) -> list[Parts | None]:
             parts[i] = Parts(parts[i].p0[0], parts[i].p1[0], parts[i].radius[0])
     for idx in batches.values():
         base, r = rows[idx[0]][2].discs
-        M = np.stack([rows[i][3] for i in idx])
+        M = _stacked([rows[i][3] for i in idx])
         depth = np.array([rows[i][2].depth for i in idx])
         P0 = np.einsum("kj,eij->eki", base, M[:, :3, :3]) + M[:, None, :3, 3]
         P1 = P0 + depth[:, None, None] * M[:, None, :3, 2]
@@ -326,7 +332,7 @@ def _world_hulls(rows) -> list[HullMesh | None]:
     batches: dict[tuple, list[int]] = {}
     hulled = [i for i, row in enumerate(rows) if not row[2].round and row[2].hull is not None]
     # every placement's handedness in one call (np.linalg.det per 3 x 3 costs more than the rest)
-    mirrored = (np.linalg.det(np.stack([rows[i][3][:3, :3] for i in hulled])) < 0).tolist() if hulled else []
+    mirrored = (np.linalg.det(_stacked([rows[i][3][:3, :3] for i in hulled])) < 0).tolist() if hulled else []
     flips = dict(zip(hulled, mirrored))
     for i, (_, _, local, M) in enumerate(rows):
         if local.round:
@@ -341,8 +347,8 @@ def _world_hulls(rows) -> list[HullMesh | None]:
         else:
             first = rows[idx[0]][2].hull
             groups = first.facets if not key[2] else tuple(g[:, ::-1] for g in first.facets)
-            local = np.stack([rows[i][2].hull.vertices for i in idx])
-            V, F = canonical_batch(transform_batch(local, np.stack([rows[i][3] for i in idx])), groups)
+            local = _stacked([rows[i][2].hull.vertices for i in idx])
+            V, F = canonical_batch(transform_batch(local, _stacked([rows[i][3] for i in idx])), groups)
         for j, i in enumerate(idx):
             hulls[i] = HullMesh(V[j], F[j])
     return hulls
