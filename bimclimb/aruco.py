@@ -135,7 +135,9 @@ def marker_image(dictionary: str, marker_id: int, module_px: int = 1, quiet_zone
 def corners_in_marker_frame(size: float) -> np.ndarray:
     """``(4, 3)``: TL, TR, BR, BL of a marker of side ``size`` in its own frame {A}."""
     h = float(size) / 2.0
-    return np.column_stack([_CORNER_SIGNS * h, np.zeros(4)])
+    out = np.zeros((4, 3))  # np.column_stack([signs * h, zeros]), without its overhead
+    out[:, :2] = _CORNER_SIGNS * h
+    return out
 
 
 def corners_2d(size: float) -> np.ndarray:
