@@ -37,6 +37,7 @@ def _compact(value: Any) -> str:
 # placeholder-free text then holds) and comes out as the stdlib's text of it
 _UNSAFE_TEXT = re.compile(r'[\x00-\x1f",:\\]|e-|0\.0000')
 _PLACEHOLDER_TEXT = re.compile(r'"\\u0001(\d+)\\u0001"')
+_JSON_ESCAPED = re.compile(r'[\x00-\x1f"\\]')  # what json.dumps(ensure_ascii=False) escapes
 _ORJSON_SMALL = re.compile(rb"0\.0000\d+")  # (a literal start: the regex engine skips ahead)
 _ORJSON_EXPONENT = re.compile(rb"e-(\d)(?!\d)")
 
@@ -63,6 +64,7 @@ def _compact_many(entries: list[dict[str, Any]]) -> list[str]:
     blobs: list[bytes] = []
     aside: dict[int, list[str]] = {}  # entry -> the stdlib's text of each placeholder's string
     unsafe = _UNSAFE_TEXT.search
+    escaped = _JSON_ESCAPED.search
     # the entries holding a string to set aside: one search over each key's strings first
     # (joined by spaces: no pattern matches across one)
     marked: set[int] = set()
@@ -80,7 +82,8 @@ def _compact_many(entries: list[dict[str, Any]]) -> list[str]:
                 if type(v) is str and unsafe(v):
                     # control characters, which no placeholder-free text then holds
                     e[k] = f"\x01{len(texts)}\x01"
-                    texts.append(json.dumps(v, ensure_ascii=False))
+                    # the stdlib's text of a string it escapes nothing of: the string quoted
+                    texts.append(json.dumps(v, ensure_ascii=False) if escaped(v) else f'"{v}"')
             if texts:
                 aside[i] = texts
         try:
