@@ -346,6 +346,7 @@ class PrismReader:
         self.sources: dict[int, tuple] = {}
         self.operators: dict[tuple, np.ndarray] = {}
         self.directions: dict[int, tuple] = {}
+        self.solids: dict[int, tuple] = {}  # mapped extrusions, by entity
         self.with_features = _elements_with_features(model_file)
 
     def _body_item(self, product):
@@ -425,6 +426,14 @@ class PrismReader:
         if product.id() in self.with_features:
             raise _Unsupported("openings or projections")
         item, mapped = self._body_item(product)
+        # a type's extrusion (the item its occurrences map) is read once, on its first
+        # occurrence, in the order an unmapped one is read
+        shared = self.solids.get(item.id()) if mapped is not None else None
+        if shared is not None:
+            depth, pts, radius, pkey, centre, solid = shared
+            placement = self.placements(product.get_argument(_PRODUCT_PLACEMENT))
+            return Prism(key=f"{pkey}/{depth:.12g}", placement=placement, matrix=placement @ mapped @ solid,
+                         profile=pts, depth=depth, radius=radius, centre=centre)
         if item.is_a() != "IfcExtrudedAreaSolid":
             raise _Unsupported(item.is_a())
         direction = item.get_argument(_SOLID_DIRECTION)
@@ -439,6 +448,8 @@ class PrismReader:
         pts, radius, pkey, centre = self._profile(item.get_argument(_SOLID_AREA))
         placement = self.placements(product.get_argument(_PRODUCT_PLACEMENT))
         solid = self.placements.axis(item.get_argument(_SOLID_POSITION))
+        if mapped is not None:
+            self.solids[item.id()] = (depth, pts, radius, pkey, centre, solid)
         matrix = placement @ solid if mapped is None else placement @ mapped @ solid
         return Prism(key=f"{pkey}/{depth:.12g}", placement=placement, matrix=matrix, profile=pts, depth=depth, radius=radius,
                      centre=centre)
