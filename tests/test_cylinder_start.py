@@ -44,18 +44,20 @@ def test_cylinder_mesh_gets_itself(seed):
 
 
 def _counted(fn, pts, start):
+    """``fn(pts, start)`` and the cylinders along an axis it evaluated (every evaluation,
+    through cylinder_along or a search's own point set, is one ``_Along`` call)."""
     calls = [0]
-    orig = cy.cylinder_along
+    orig = cy._Along.__call__
 
-    def counting(p, a):
+    def counting(self, a):
         calls[0] += 1
-        return orig(p, a)
+        return orig(self, a)
 
-    cy.cylinder_along = counting
+    cy._Along.__call__ = counting
     try:
         return fn(pts, start), calls[0]
     finally:
-        cy.cylinder_along = orig
+        cy._Along.__call__ = orig
 
 
 def _cut_member(rng: np.random.Generator) -> np.ndarray:
@@ -98,3 +100,29 @@ def test_no_worse_than_nelder_mead_with_fewer_evaluations():
     assert max(ratios) <= 1.001, max(ratios)
     assert np.mean(ratios) <= 1 + 1e-4, np.mean(ratios)
     assert new_calls < old_calls, (new_calls, old_calls)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_searching_axes_keeps_each_circle_the_smallest(seed):
+    """Along many near axes (a search's steps), the circle taken from the last one's
+    support is the smallest circle of the projected points: against Welzl's circle of the
+    same projection, computed afresh, and holding every point."""
+    from bimclimb.kernels.cylinder import _Along, min_enclosing_circle
+    from bimclimb.kernels.polygon import plane_basis
+
+    rng = np.random.default_rng(seed)
+    pts = _rotated(_cut_member(rng), seed)
+    along = _Along(pts)
+    axis0 = cy.enveloping_cylinder(pts, refine=False).axis
+    basis = plane_basis(axis0)
+    warm = 0
+    for step in rng.normal(scale=0.02, size=(60, 2)):
+        a = axis0 + step[0] * basis[0] + step[1] * basis[1]
+        a /= np.linalg.norm(a)
+        warm += len(along.support) >= 2
+        c = along(a)
+        b = plane_basis(a)
+        _, r = min_enclosing_circle((pts - pts.mean(axis=0)) @ b.T)
+        assert c.radius == pytest.approx(r, rel=1e-9, abs=1e-12)
+        assert contains(c, pts, 1e-9).all()
+    assert warm >= 30  # the support was there to try on most steps

@@ -289,3 +289,62 @@ def test_disc_union_area_against_shapely(seed):
     truth = shapely.union_all([shapely.geometry.Point(*c).buffer(r, quad_segs=2048) for c, r in zip(C, R)]).area
     assert disc_union_area(C, R) == pytest.approx(truth, rel=1e-5)
     assert disc_union_area(C[:1], R[:1]) == pytest.approx(math.pi * R[0] ** 2, rel=1e-12)
+
+
+def test_disc_union_area_of_many_discs_against_shapely():
+    """A cover's discs in a row (each overlapping a few neighbours: the pairs are found by
+    x order) and a scattered cloud, against shapely's union."""
+    from bimclimb.kernels.decompose import disc_union_area
+
+    rng = np.random.default_rng(11)
+    x = np.linspace(0.0, 4.0, 40)
+    row = (np.c_[x, rng.normal(scale=0.01, size=40)], rng.uniform(0.08, 0.15, 40))
+    cloud = (rng.normal(size=(30, 2)), rng.uniform(0.05, 0.8, 30))
+    for C, R in (row, cloud):
+        truth = shapely.union_all([shapely.geometry.Point(*c).buffer(r, quad_segs=1024) for c, r in zip(C, R)]).area
+        assert disc_union_area(C, R) == pytest.approx(truth, rel=2e-5)
+
+
+def _random_section(rng, aspect):
+    pts = rng.normal(size=(int(rng.integers(4, 20)), 2)) * [aspect, 1.0] * 0.05
+    P = pts[ConvexHull(pts).vertices]
+    from bimclimb.kernels.hull import _hull_2d_ccw
+
+    P = _hull_2d_ccw(P)
+    mean = P.mean(axis=0)
+    _, _, vt = np.linalg.svd(P - mean)
+    if np.linalg.det(vt) < 0:
+        vt[1] = -vt[1]
+    return (P - mean) @ vt.T
+
+
+@pytest.mark.parametrize("aspect", [1.0, 1.5, 3.0, 12.0, 60.0, 4000.0])
+def test_strip_search_bounds_change_no_decision(aspect):
+    """The strips' lower bounds only spare work: the fewest strips whose union fits, and the
+    least union when none does, are those of trying every count with its exact union."""
+    from bimclimb.kernels import decompose as D
+
+    rng = np.random.default_rng(int(aspect * 10))
+    for _ in range(4):
+        Q = _random_section(rng, aspect)
+        x, y = Q[:, 0], Q[:, 1]
+        area = 0.5 * abs(float(x @ np.roll(y, -1) - y @ np.roll(x, -1)))
+        budget = D.PROFILE_TARGET * area
+        exact = []
+        for k in range(1, D.MAX_STRIPS + 1):
+            discs, bound = D._strips(Q, k)
+            union = D.disc_union_area([c for c, _ in discs], [r for _, r in discs])
+            width = float(np.ptp(Q[:, 0]))
+            assert bound <= union * (1 + 1e-9)  # both bounds hold
+            assert math.pi * width**2 / (4 * k) <= union * (1 + 1e-9)
+            exact.append((union, k, discs))
+        first = next(((u, k) for u, k, _ in exact if u <= budget), None)
+        union, got = D._fewest_strips(Q, budget)
+        if first is not None:
+            assert union is not None and len(got) == first[1]
+            assert union == pytest.approx(first[0], rel=1e-12)
+        else:
+            assert union is None
+            least = min(exact, key=lambda e: (e[0], e[1]))
+            u, discs = D._least_strips(Q, got)
+            assert len(discs) == least[1] and u == pytest.approx(least[0], rel=1e-12)

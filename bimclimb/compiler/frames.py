@@ -213,7 +213,7 @@ def _analyse(shape: Shape, profiles: dict[str, list | None]) -> _Local:
         vol = hull.volume
         parts = None
         if c.volume > DECOMPOSE_ABOVE * vol:
-            parts = _section_cover(hull.vertices, c, profiles, None) if c.exact else decompose(shape.local, shape.faces, vol)
+            parts = _section_cover(hull.vertices, c, profiles, None) if c.exact else decompose(shape.local, shape.faces, vol, cache=profiles)
     if parts is not None and _total(parts) >= c.volume:
         parts = None  # no better than the one cylinder
     return _Local(c, hull, None if parts is None else tuple(parts))

@@ -48,10 +48,17 @@ def min_enclosing_circle(points: np.ndarray) -> tuple[np.ndarray, float]:
     faster than numpy calls.
     """
     pts = _hull_2d(np.asarray(points, dtype=float))
-    n = pts.shape[0]
-    if n == 0:
+    if pts.shape[0] == 0:
         raise ValueError("no points")
-    P = pts[_scrambled(n)].tolist()
+    cx, cy, r = min_circle_floats(pts.tolist())
+    return np.array([cx, cy]), r
+
+
+def min_circle_floats(points: list) -> tuple[float, float, float]:
+    """:func:`min_enclosing_circle` of a list of ``(x, y)`` floats (no hull taken), as
+    ``(cx, cy, r)``: for the few corners of a clipped polygon, without numpy."""
+    n = len(points)
+    P = [points[i] for i in _scrambled(n).tolist()]
     hypot = math.hypot
     cx, cy = P[0]
     r = 0.0
@@ -72,10 +79,9 @@ def min_enclosing_circle(points: np.ndarray) -> tuple[np.ndarray, float]:
                 if hypot(xk - cx, yk - cy) <= r + eps * (1 + r):
                     continue
                 cx, cy, r = _circumcircle(P[i], P[j], P[k])
-    centre = np.array([cx, cy])
     # final radius from the data, so every point is inside to rounding
-    r = float(np.sqrt(((pts - centre) ** 2).sum(axis=1).max()))
-    return centre, r
+    r = math.sqrt(max((x - cx) ** 2 + (y - cy) ** 2 for x, y in points))
+    return cx, cy, r
 
 
 _ORDERS: dict[int, np.ndarray] = {}
@@ -125,17 +131,60 @@ def cylinder_along(points: np.ndarray, axis: np.ndarray) -> Cylinder:
     """The smallest cylinder with direction ``axis: (3,)`` containing ``points: (n, 3)``:
     the minimal enclosing circle of the points projected on the plane normal to the axis,
     ends at the extreme projections on the axis."""
-    axis = np.asarray(axis, dtype=float)
-    axis = axis / np.linalg.norm(axis)
-    basis = plane_basis(axis)
-    pts = np.asarray(points, dtype=float)
-    origin = pts.mean(axis=0)
-    rel = pts - origin
-    uv = rel @ basis.T
-    t = rel @ axis
-    centre2, r = min_enclosing_circle(uv)
-    base = origin + centre2 @ basis
-    return Cylinder(base + t.min() * axis, base + t.max() * axis, r)
+    return _Along(points)(axis)
+
+
+class _Along:
+    """:func:`cylinder_along` for one point set and many axes (a search), the points
+    centred once.  Near axes project the points alike, so the circle's support (the two or
+    three points on it) usually stays: the circle of the last support is taken when it is
+    that support's own smallest circle and holds every point (then it is the smallest
+    circle of all: any circle holding all the points holds the support), else Welzl's."""
+
+    def __init__(self, points: np.ndarray):
+        pts = np.asarray(points, dtype=float)
+        self.origin = pts.mean(axis=0)
+        self.rel = pts - self.origin
+        self.support: list[int] = []
+
+    def __call__(self, axis: np.ndarray) -> Cylinder:
+        axis = np.asarray(axis, dtype=float)
+        axis = axis / np.linalg.norm(axis)
+        basis = plane_basis(axis)
+        uv = self.rel @ basis.T
+        t = self.rel @ axis
+        got = self._warm(uv)
+        if got is None:
+            centre2, r = min_enclosing_circle(uv)
+            d = np.hypot(uv[:, 0] - centre2[0], uv[:, 1] - centre2[1])
+            self.support = np.flatnonzero(d >= r * (1 - 1e-9)).tolist()[:3]
+        else:
+            centre2, r = got
+        base = self.origin + centre2 @ basis
+        return Cylinder(base + t.min() * axis, base + t.max() * axis, r)
+
+    def _warm(self, uv: np.ndarray) -> tuple[np.ndarray, float] | None:
+        S = self.support
+        if len(S) < 2:
+            return None
+        P = [tuple(uv[i].tolist()) for i in S]
+        if len(P) == 3:
+            (ax, ay), (bx, by), (cx, cy) = P
+            # the side opposite an obtuse (or right) corner: that diameter is the circle
+            for (p, q), (ox, oy) in (((P[0], P[1]), P[2]), ((P[1], P[2]), P[0]), ((P[0], P[2]), P[1])):
+                if (p[0] - ox) * (q[0] - ox) + (p[1] - oy) * (q[1] - oy) <= 0:
+                    x, y, r = 0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1]), 0.5 * math.hypot(p[0] - q[0], p[1] - q[1])
+                    break
+            else:
+                x, y, r = _circumcircle(P[0], P[1], P[2])
+        else:
+            (ax, ay), (bx, by) = P[:2]
+            x, y, r = 0.5 * (ax + bx), 0.5 * (ay + by), 0.5 * math.hypot(ax - bx, ay - by)
+        d = np.hypot(uv[:, 0] - x, uv[:, 1] - y)
+        far = float(d.max())
+        if far > r + 1e-12 * (1 + r):
+            return None
+        return np.array([x, y]), far
 
 
 def is_prism_along(points: np.ndarray, axis: np.ndarray, tol: float = TOL.prism) -> bool:
@@ -209,9 +258,10 @@ def enveloping_cylinder(
         if is_prism_along(pts, a):
             c = cylinder_along(pts, a)
             return Cylinder(c.p0, c.p1, c.radius, True)
-    best = min((cylinder_along(pts, a) for a in cands), key=lambda c: (c.volume, -c.length))
+    along = _Along(pts)
+    best = min((along(a) for a in cands), key=lambda c: (c.volume, -c.length))
     if refine:
-        best = _refine(pts, best)
+        best = _refine(pts, best, along)
     return best
 
 
@@ -236,7 +286,7 @@ def _candidate_axes(pts: np.ndarray, extra: np.ndarray | None, principal: bool =
     return out
 
 
-def _refine(pts: np.ndarray, start: Cylinder) -> Cylinder:
+def _refine(pts: np.ndarray, start: Cylinder, along: "_Along | None" = None) -> Cylinder:
     """The smallest-volume cylinder found near the best of ``start`` and the cylinders along
     the longest edges of the hull of ``pts`` (a long member's axis runs along its edges):
     a compass search over the axis direction (two angles about that axis), axis steps then
@@ -245,12 +295,13 @@ def _refine(pts: np.ndarray, start: Cylinder) -> Cylinder:
     On the non-exact members of the Tekla mini project it finds the volume scipy's
     Nelder-Mead from ``start`` finds (mean +6e-6, worst +3e-4) with about 60% of its volume
     evaluations.  Keeps the start when nothing better is found."""
+    along = along or _Along(pts)
     best = start
     for a in _edge_axes(pts):
-        c = cylinder_along(pts, a)
+        c = along(a)
         if c.volume < best.volume:
             best = c
-    return compass_search(pts, best)
+    return compass_search(pts, best, along=along)
 
 
 def _edge_axes(pts: np.ndarray, k: int = 16) -> list[np.ndarray]:
@@ -274,10 +325,11 @@ _DIAGONALS = tuple(np.array(s, dtype=float) * math.sqrt(0.5) for s in ((1, 1), (
 
 
 def compass_search(pts: np.ndarray, start: Cylinder, step: float = 0.05, min_step: float = 1e-4,
-                   budget: int = 100) -> Cylinder:
+                   budget: int = 100, along: "_Along | None" = None) -> Cylinder:
     """Local search from ``start`` over axis directions ``start.axis + x0 b0 + x1 b1``
     (``b`` a basis of the plane normal to it) for the smallest-volume cylinder containing
     ``pts``, at most ``budget`` volume evaluations; ``start`` when nothing is better."""
+    along = along or _Along(pts)
     axis0 = start.axis
     basis = plane_basis(axis0)
     x = np.zeros(2)
@@ -290,7 +342,7 @@ def compass_search(pts: np.ndarray, start: Cylinder, step: float = 0.05, min_ste
         for s in ((last,) if last is not None else ()) + _STEPS + _DIAGONALS:
             y = x + h * s
             d = axis0 + y[0] * basis[0] + y[1] * basis[1]
-            c = cylinder_along(pts, d / np.linalg.norm(d))
+            c = along(d / np.linalg.norm(d))
             n += 1
             if c.volume < best.volume * (1 - 1e-12):
                 best, x, last, moved = c, y, s, True

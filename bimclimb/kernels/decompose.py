@@ -14,10 +14,11 @@ Hexagons, not squares: a disc holds a hexagon with 1.21x its area, a square with
 
 from __future__ import annotations
 
+import bisect
 import math
 
 import numpy as np
-from .cylinder import Cylinder, enveloping_cylinder, min_enclosing_circle
+from .cylinder import Cylinder, enveloping_cylinder, min_circle_floats, min_enclosing_circle
 from .hull import HullMesh, convex_hull
 from .polygon import plane_basis
 
@@ -45,35 +46,6 @@ def components(vertices: np.ndarray, faces: np.ndarray) -> list[np.ndarray]:
     used[f.ravel()] = True
     out = [np.flatnonzero((labels == i) & used) for i in range(k)]
     return [c for c in out if c.size]
-
-
-def _clip(poly: np.ndarray, normal: np.ndarray, offset: float) -> np.ndarray:
-    """Sutherland-Hodgman: the part of convex ``poly: (k, 2)`` where normal . x <= offset."""
-    if poly.shape[0] == 0:
-        return poly
-    d = poly @ normal - offset
-    out = []
-    k = poly.shape[0]
-    for i in range(k):
-        j = (i + 1) % k
-        if d[i] <= 0:
-            out.append(poly[i])
-        if (d[i] < 0 < d[j]) or (d[j] < 0 < d[i]):
-            s = d[i] / (d[i] - d[j])
-            out.append(poly[i] + s * (poly[j] - poly[i]))
-    return np.array(out).reshape(-1, 2)
-
-
-def _hexagon(centre: np.ndarray, R: float) -> list[tuple[np.ndarray, float]]:
-    """The 6 half-planes (normal, offset) of the pointy-top hexagon of circumradius R
-    (vertices at 30 + 60k degrees, flat sides facing +-u: rows 1.5 R apart, columns sqrt(3) R)."""
-    h = R * math.sqrt(3) / 2  # apothem
-    out = []
-    for k in range(6):
-        a = math.radians(60 * k)
-        n = np.array([math.cos(a), math.sin(a)])
-        out.append((n, float(n @ centre) + h))
-    return out
 
 
 class _Piecewise:
@@ -104,49 +76,73 @@ class _Piecewise:
         scale = float(np.abs(rel).max()) or 1.0
         self.eps = 1e-12 * scale
 
-    def t_range(self, pts: np.ndarray) -> tuple[float, float]:
-        """Lowest and highest t of the hull over the points ``pts: (k, 2)`` of its footprint."""
-        rhs = self.off[None, :] - pts @ self.nuv.T  # nt * t <= rhs
+    def pieces(self, centres: np.ndarray, R: float) -> list[Cylinder | None]:
+        """The cylinder along the axis holding the hull's piece over each hexagon of
+        circumradius ``R`` about ``centres: (c, 2)`` (None where the hexagon misses the
+        footprint): the piece's footprint (the footprint clipped by the hexagon) in its
+        smallest circle, from the lowest to the highest point of the hull over it.  Those
+        extremes lie at the piece footprint's corners, at hull vertices over it, or where
+        hull edges cross the hexagon's sides: all the cells' candidates are found, and the
+        hull's range over them taken, in one pass."""
+        m = centres.shape[0]
+        if m == 0:
+            return []
+        h = R * math.sqrt(3) / 2
+        N = _HEX_N  # (6, 2)
+        O = centres @ N.T + h  # (c, 6): cell c is N[k] . x <= O[c, k]
+        foot = [(float(a), float(b)) for a, b in self.footprint]
+        Gs = []
+        for c in range(m):
+            G = foot
+            for k in range(6):
+                G = _clip_list(G, _HEX_NORMALS[k][0], _HEX_NORMALS[k][1], float(O[c, k]))
+                if len(G) < 3:
+                    break
+            Gs.append(G if len(G) >= 3 else None)
+        live = np.array([g is not None for g in Gs])
+        if not live.any():
+            return [None] * m
+        eps = self.eps
+        # hull vertices inside each cell
+        side = self.uv @ N.T  # (n, 6)
+        inside = (side[None, :, :] <= O[:, None, :] + eps).all(axis=2) & live[:, None]  # (c, n)
+        ci, vi = np.nonzero(inside)
+        pts = [self.uv[vi]]
+        cell = [ci]
+        # hull edges crossing a cell's side, where they cross, if inside the cell
+        s0 = (self.e0 @ N.T)[None, :, :] - O[:, None, :]  # (c, E, 6)
+        s1 = (self.e1 @ N.T)[None, :, :] - O[:, None, :]
+        cross = ((s0 < 0) != (s1 < 0)) & live[:, None, None]
+        cc, ee, kk = np.nonzero(cross)
+        if cc.size:
+            a, b = s0[cc, ee, kk], s1[cc, ee, kk]
+            p = self.e0[ee] + (a / (a - b))[:, None] * (self.e1[ee] - self.e0[ee])
+            ok = (p @ N.T <= O[cc] + eps).all(axis=1)
+            pts.append(p[ok])
+            cell.append(cc[ok])
+        for c, G in enumerate(Gs):
+            if G is not None:
+                pts.append(np.array(G))
+                cell.append(np.full(len(G), c))
+        P, cell = np.concatenate(pts), np.concatenate(cell)
+        rhs = self.off[None, :] - P @ self.nuv.T  # nt * t <= rhs
         up = self.nt > 1e-12
         dn = self.nt < -1e-12
-        hi = (rhs[:, up] / self.nt[up]).min(axis=1)
-        lo = (rhs[:, dn] / self.nt[dn]).max(axis=1)
-        return float(lo.min()), float(hi.max())
-
-    def piece(self, cell: list[tuple[np.ndarray, float]]) -> Cylinder | None:
-        G = self.footprint
-        for n, o in cell:
-            G = _clip(G, n, o)
-            if G.shape[0] < 3:
-                return None
-        # candidate points where the top/bottom of the hull over G is extreme: G's corners,
-        # hull vertices over G, hull edges crossing G's boundary
-        cand = [G]
-        inside = np.ones(self.uv.shape[0], dtype=bool)
-        for n, o in cell:
-            inside &= self.uv @ n <= o + self.eps
-        cand.append(self.uv[inside])
-        d = self.e1 - self.e0
-        for n, o in cell:
-            s0 = self.e0 @ n - o
-            s1 = self.e1 @ n - o
-            cross = (s0 < 0) != (s1 < 0)
-            if cross.any():
-                s = s0[cross] / (s0[cross] - s1[cross])
-                p = self.e0[cross] + s[:, None] * d[cross]
-                ok = np.ones(p.shape[0], dtype=bool)
-                for n2, o2 in cell:
-                    ok &= p @ n2 <= o2 + self.eps
-                cand.append(p[ok])
-        C = np.concatenate(cand)
-        # the footprint of the piece is G; a point of G outside the footprint by rounding
-        # would see an empty range, so clamp with the footprint's own vertices' range
-        lo, hi = self.t_range(C)
-        if not hi > lo:
-            return None
-        centre, r = min_enclosing_circle(G)
-        base = self.origin + centre @ self.basis
-        return Cylinder(base + lo * self.axis, base + hi * self.axis, float(r))
+        top = (rhs[:, up] / self.nt[up]).min(axis=1)
+        bottom = (rhs[:, dn] / self.nt[dn]).max(axis=1)
+        lo = np.full(m, np.inf)
+        hi = np.full(m, -np.inf)
+        np.minimum.at(lo, cell, bottom)
+        np.maximum.at(hi, cell, top)
+        out: list[Cylinder | None] = []
+        for c, G in enumerate(Gs):
+            if G is None or not hi[c] > lo[c]:
+                out.append(None)
+                continue
+            cx, cy, r = min_circle_floats(G)
+            base = self.origin + np.array([cx, cy]) @ self.basis
+            out.append(Cylinder(base + lo[c] * self.axis, base + hi[c] * self.axis, float(r)))
+        return out
 
 
 def hex_cover(hull: "HullMesh | _Piecewise", axis: np.ndarray, R: float, limit: int = MAX_CYLINDERS
@@ -159,16 +155,9 @@ def hex_cover(hull: "HullMesh | _Piecewise", axis: np.ndarray, R: float, limit: 
     centres = _hex_centres(lo, hi, R, limit)
     if centres is None:
         return None
-    out: list[Cylinder] = []
-    for centre in centres:
-        if (centre < lo - R).any() or (centre > hi + R).any():
-            continue
-        cyl = pw.piece(_hexagon(centre, R))
-        if cyl is not None:
-            out.append(cyl)
-            if len(out) > limit:
-                return None
-    return out
+    near = ~((centres < lo - R).any(axis=1) | (centres > hi + R).any(axis=1))
+    out = [c for c in pw.pieces(centres[near], R) if c is not None]
+    return None if len(out) > limit else out
 
 
 def _hex_centres(lo: np.ndarray, hi: np.ndarray, R: float, limit: int) -> np.ndarray | None:
@@ -228,10 +217,12 @@ def _discs_over(F: np.ndarray, R: float, limit: int) -> list[tuple[np.ndarray, f
 
 
 _HEX_NORMALS = [(math.cos(math.radians(60 * k)), math.sin(math.radians(60 * k))) for k in range(6)]
+_HEX_N = np.array(_HEX_NORMALS)
 
 
 def _clip_list(poly: list[tuple[float, float]], nx: float, ny: float, o: float) -> list[tuple[float, float]]:
-    """:func:`_clip` on a list of (x, y) (a few corners: plain floats beat numpy)."""
+    """Sutherland-Hodgman: the part of the convex polygon ``poly`` (a list of (x, y); a few
+    corners: plain floats beat numpy) where nx x + ny y <= o."""
     out = []
     k = len(poly)
     d = [x * nx + y * ny - o for x, y in poly]
@@ -284,14 +275,28 @@ def disc_union_area(centres, radii) -> float:
     volume ``disc_union_area(...) x length``."""
     C = [(float(x), float(y)) for x, y in np.asarray(centres, dtype=float).reshape(-1, 2)]
     R = [float(r) for r in np.asarray(radii, dtype=float).reshape(-1)]
+    if not R:
+        return 0.0
+    # pairs only between discs whose x ranges can meet (a cover's discs overlap a few
+    # neighbours), by bisection in x order; the arcs are sorted below, so the order the
+    # pairs come in changes nothing
+    order = sorted(range(len(C)), key=lambda i: C[i][0])
+    xs = [C[i][0] for i in order]
+    rmax = max(R)
+
+    def near(x: float, reach: float) -> list[int]:
+        reach = reach * (1 + 1e-9) + 1e-300
+        return order[bisect.bisect_left(xs, x - reach):bisect.bisect_right(xs, x + reach)]
+
     keep = []
     for i, ((xi, yi), ri) in enumerate(zip(C, R)):
         if ri <= 0:
             continue
         inside = False
-        for j, ((xj, yj), rj) in enumerate(zip(C, R)):
+        for j in near(xi, rmax):
             if j == i:
                 continue
+            (xj, yj), rj = C[j], R[j]
             d = math.hypot(xi - xj, yi - yj)
             # i lies in j (of two equal discs the later one stays)
             if d + ri <= rj and (d + ri < rj or ri < rj or j > i):
@@ -299,12 +304,15 @@ def disc_union_area(centres, radii) -> float:
                 break
         if not inside:
             keep.append(i)
+    kept = [False] * len(R)
+    for i in keep:
+        kept[i] = True
     total = 0.0
     for i in keep:
         (xi, yi), ri = C[i], R[i]
         cover = []
-        for j in keep:
-            if j == i:
+        for j in near(xi, ri + rmax):
+            if j == i or not kept[j]:
                 continue
             (xj, yj), rj = C[j], R[j]
             d = math.hypot(xj - xi, yj - yi)
@@ -356,13 +364,16 @@ def union_volume(p0, p1, radius) -> float:
     return total
 
 
-def _strips(Q: np.ndarray, k: int) -> list[tuple[np.ndarray, float]]:
+def _strips(Q: np.ndarray, k: int) -> tuple[list[tuple[np.ndarray, float]], float]:
     """``k`` discs along x over the convex polygon ``Q: (m, 2)`` (CCW): each the smallest
-    circle of Q's part in one of k equal strips across its x extent."""
+    circle of Q's part in one of k equal strips across its x extent; and a lower bound of
+    their union's area: the strips are disjoint, so the union holds each disc's part in
+    its own strip (:func:`_disc_slab_area`)."""
     lo, hi = float(Q[:, 0].min()), float(Q[:, 0].max())
     w = (hi - lo) / k
     Q_list = [(float(a), float(b)) for a, b in Q]
     out = []
+    bound = 0.0
     for i in range(k):
         a = lo + i * w if i else -math.inf
         b = lo + (i + 1) * w if i < k - 1 else math.inf
@@ -372,8 +383,22 @@ def _strips(Q: np.ndarray, k: int) -> list[tuple[np.ndarray, float]]:
         if b != math.inf and len(G) >= 3:
             G = _clip_list(G, 1.0, 0.0, b)
         if len(G) >= 3:
-            out.append(min_enclosing_circle(np.array(G)))
-    return out
+            cx, cy, r = min_circle_floats(G)
+            out.append((np.array([cx, cy]), r))
+            bound += _disc_slab_area(r, a - cx, b - cx)
+    return out, bound
+
+
+def _disc_slab_area(r: float, a: float, b: float) -> float:
+    """Area of the part of a disc of radius ``r`` (centred at 0) with ``a <= x <= b``."""
+    def below(t: float) -> float:  # the part with x <= t
+        if t <= -r:
+            return 0.0
+        if t >= r:
+            return math.pi * r * r
+        return t * math.sqrt(r * r - t * t) + r * r * math.asin(t / r) + 0.5 * math.pi * r * r
+
+    return max(0.0, below(b) - below(a))
 
 
 def _union(discs: list[tuple[np.ndarray, float]], budget: float = 0.0) -> float:
@@ -383,6 +408,54 @@ def _union(discs: list[tuple[np.ndarray, float]], budget: float = 0.0) -> float:
     if total <= budget:
         return total
     return disc_union_area([c for c, _ in discs], [r for _, r in discs])
+
+
+_SLACK = 1 + 1e-9  # a lower bound beyond a value by this much is beyond it, rounding aside
+
+
+def _fewest_strips(Q: np.ndarray, budget: float):
+    """``(union area, discs)`` of the fewest strips (:func:`_strips`, 1 to ``MAX_STRIPS``)
+    whose union is within ``budget``; else ``(None, bounds)`` with each k's lower bound of
+    its union (``bounds[k - 1]``: ``(bound, discs or None)``) for :func:`_least_strips`.
+
+    Two lower bounds spare the exact unions (and the circles) of counts that cannot fit: each
+    of the k disjoint strips is w = width / k wide and its disc, holding the section's part
+    across it, holds a disc of diameter w inside the strip, so the union is at least
+    k pi w^2 / 4 (no circle needed); and :func:`_strips`' own bound from the discs."""
+    width = float(Q[:, 0].max() - Q[:, 0].min())
+    bounds = []
+    for k in range(1, MAX_STRIPS + 1):
+        least = math.pi * width * width / (4 * k)
+        if least > budget * _SLACK:
+            bounds.append((least, None))
+            continue
+        discs, bound = _strips(Q, k)
+        bound = max(bound, least)
+        if bound > budget * _SLACK:
+            bounds.append((bound, discs))
+            continue
+        union = _union(discs, budget)
+        if union <= budget:
+            return union, discs
+        bounds.append((union, discs))  # exact: _union sums only below the budget
+    return None, bounds
+
+
+def _least_strips(Q: np.ndarray, bounds: list) -> tuple[float, list]:
+    """The strips with the least union of all counts (the fewest of equal ones), from
+    :func:`_fewest_strips`' bounds: counts in order of their bound, exact unions until the
+    next bound is beyond the least union found."""
+    best = None
+    for bound, k in sorted((b, k) for k, (b, _) in enumerate(bounds, start=1)):
+        if best is not None and bound > best[0] * _SLACK:
+            break
+        discs = bounds[k - 1][1]
+        if discs is None:
+            discs = _strips(Q, k)[0]
+        union = disc_union_area([c for c, _ in discs], [r for _, r in discs])
+        if best is None or (union, k) < (best[0], best[2]):
+            best = (union, discs, k)
+    return best[0], best[1]
 
 
 def cover_profile(profile: np.ndarray, radius: float | None = None, target: float = PROFILE_TARGET,
@@ -420,22 +493,19 @@ def cover_profile(profile: np.ndarray, radius: float | None = None, target: floa
     budget = target * area
     # first k discs along the section's long axis (a mullion: 3 for 3:1), the fewest
     # whose union is within the target; then hexagonal tilings, for sections strips fit badly
-    best = None
-    for k in range(1, MAX_STRIPS + 1):
-        discs = _strips(Q, k)
-        got = (_union(discs, budget), discs)
-        if best is None or got[0] < best[0]:
-            best = got
-        if got[0] <= budget:
-            break
-    if best[0] > budget:
+    best = _fewest_strips(Q, budget)
+    if best[0] is None:
         def attempt(k: float):
             discs = _discs_over(Q, size / (math.sqrt(3) * k), MAX_CYLINDERS)
             return None if discs is None else (_union(discs, budget), discs)
 
         tiled = _search(attempt, budget)
-        if tiled is not None and (tiled[0] <= budget or tiled[0] < best[0]):
+        if tiled is not None and tiled[0] <= budget:
             best = tiled
+        else:  # nothing fits: the least union of all
+            best = _least_strips(Q, best[1])
+            if tiled is not None and tiled[0] < best[0]:
+                best = tiled
     if key is not None:
         cache[key] = None if best is None else best[1]
     if best is None:
@@ -447,7 +517,7 @@ def _volume(cyls: list[Cylinder]) -> float:
     return float(sum(c.volume for c in cyls))
 
 
-def cover_convex(points: np.ndarray, target: float = COMPONENT_TARGET) -> list[Cylinder]:
+def cover_convex(points: np.ndarray, target: float = COMPONENT_TARGET, cache: dict | None = None) -> list[Cylinder]:
     """Cylinders covering the convex hull of ``points: (n, 3)``: the fewest within
     ``target`` x the hull's volume, or else the smallest total volume found."""
     try:
@@ -465,7 +535,7 @@ def cover_convex(points: np.ndarray, target: float = COMPONENT_TARGET) -> list[C
     # first the cheap cover: discs over the hull's shadow along an axis, each spanning the
     # hull's whole extent along it (tight for a near-prism such as a notched beam)
     for axis in (vt[2], vt[0]):
-        cyls = _shadow_cover(hull.vertices, axis, target)
+        cyls = _shadow_cover(hull.vertices, axis, target, cache)
         if cyls is not None and _volume(cyls) <= target * hv and (
                 best_ok is None or (len(cyls), _volume(cyls)) < (len(best_ok), _volume(best_ok))):
             best_ok = cyls
@@ -491,7 +561,7 @@ def cover_convex(points: np.ndarray, target: float = COMPONENT_TARGET) -> list[C
     return best_ok if best_ok is not None else best
 
 
-def _shadow_cover(points: np.ndarray, axis: np.ndarray, target: float) -> list[Cylinder] | None:
+def _shadow_cover(points: np.ndarray, axis: np.ndarray, target: float, cache: dict | None = None) -> list[Cylinder] | None:
     """Cylinders along ``axis`` over :func:`cover_profile`'s discs of the points' shadow on
     the plane across it, from the lowest to the highest point along it."""
     axis = axis / np.linalg.norm(axis)
@@ -499,7 +569,7 @@ def _shadow_cover(points: np.ndarray, axis: np.ndarray, target: float) -> list[C
     o = points.mean(axis=0)
     rel = points - o
     t = rel @ axis
-    discs = cover_profile(rel @ basis.T, target=target)
+    discs = cover_profile(rel @ basis.T, target=target, cache=cache)
     if discs is None:
         return None
     lo, hi = float(t.min()), float(t.max())
@@ -511,11 +581,12 @@ def _shadow_cover(points: np.ndarray, axis: np.ndarray, target: float) -> list[C
 
 
 def decompose(vertices: np.ndarray, faces: np.ndarray, hull_volume: float | None = None,
-              target: float = COMPONENT_TARGET) -> list[Cylinder]:
+              target: float = COMPONENT_TARGET, cache: dict | None = None) -> list[Cylinder]:
     """Cylinders whose union encloses the closed mesh ``vertices: (n, 3)``, ``faces:
     (m, 3)``: each connected component in its own smallest cylinder; while the total is
     above ``target`` x ``hull_volume`` (the whole mesh's hull), the components wasting most
-    are covered by :func:`cover_convex` instead."""
+    are covered by :func:`cover_convex` instead.  ``cache``: :func:`cover_profile`'s, kept
+    across calls (members of one section at many places share their shadows' discs)."""
     comps = [vertices[c] for c in components(vertices, faces)]
     if hull_volume is None:
         hull_volume = convex_hull(vertices).volume
@@ -531,7 +602,7 @@ def decompose(vertices: np.ndarray, faces: np.ndarray, hull_volume: float | None
     for i in sorted(range(len(comps)), key=lambda i: -waste[i]):
         if sum(_volume(p) for p in parts) <= target * hull_volume:
             break
-        parts[i] = cover_convex(comps[i], target)
+        parts[i] = cover_convex(comps[i], target, cache)
     return [c for p in parts for c in p]
 
 
