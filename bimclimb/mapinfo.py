@@ -101,7 +101,10 @@ def obstacle_ratios(m: ClimbingMap) -> dict[str, Any] | None:
     """Envelope volume / hull volume over the frames and envelopes that carry a hull:
     ``cylinder`` (the one cylinder of eq. 6) and ``best`` (the union of the decomposition where
     there is one, else the cylinder), each ``{mean, worst, worst_guid}``; ``decomposed`` counts the
-    elements with a decomposition.  None when no entry has a hull (a 1.0 map)."""
+    elements with a decomposition; ``needed`` those whose one cylinder is over twice their hull
+    (a decomposition is owed), ``within`` those of them whose best is within 1.5x their hull,
+    and ``missed`` up to 20 GlobalIds of the others, worst first.  None when no entry has a
+    hull (a 1.0 map)."""
     from .kernels.decompose import union_volume
     from .kernels.hull import mesh_volume
 
@@ -123,7 +126,10 @@ def obstacle_ratios(m: ClimbingMap) -> dict[str, Any] | None:
         worst = max(rows, key=lambda r: r[k])
         return {"mean": _r(np.mean([r[k] for r in rows]), 4), "worst": _r(worst[k], 4), "worst_guid": worst[0]}
 
-    return {"with_hull": len(rows), "decomposed": sum(r[3] for r in rows), "cylinder": stats(1), "best": stats(2)}
+    owed = [r for r in rows if r[1] > 2.0]
+    missed = sorted((r for r in owed if r[2] > 1.5), key=lambda r: -r[2])
+    return {"with_hull": len(rows), "decomposed": sum(r[3] for r in rows), "cylinder": stats(1), "best": stats(2),
+            "needed": len(owed), "within": len(owed) - len(missed), "missed": [r[0] for r in missed[:20]]}
 
 
 def info_lines(info: dict[str, Any]) -> list[str]:
@@ -152,6 +158,7 @@ def info_lines(info: dict[str, Any]) -> list[str]:
         lines.append(
             f"envelope / hull volume: cylinder mean {cy['mean']:.2f} worst {cy['worst']:.2f} ({cy['worst_guid']}); "
             f"with {ob['decomposed']} decompositions mean {be['mean']:.2f} worst {be['worst']:.2f} ({be['worst_guid']})")
+        lines.append(f"over 2x in one cylinder: {ob['needed']}, of them within 1.5x decomposed: {ob['within']}")
     lines.append(f"wall area: {info['area']['total']:.3f} m^2")
     for storey, a in info["area"]["by_storey"].items():
         lines.append(f"  {storey}: {a:.3f} m^2")

@@ -219,6 +219,9 @@ def test_info_reports_envelope_to_hull_ratios():
     assert ratios[ob["cylinder"]["worst_guid"]] == pytest.approx(ratios[worst], rel=2e-2)  # mullions tie
     assert ob["cylinder"]["mean"] == pytest.approx(np.mean(list(ratios.values())), rel=2e-2)
     assert ob["best"]["worst"] < 2.0 < ob["cylinder"]["worst"]
+    # the decompositions owed (one cylinder over twice the kernel mesh's hull), all made
+    assert ob["needed"] == sum(r > 2.0 for r in ratios.values()) > 0
+    assert ob["within"] == ob["needed"] and ob["missed"] == []
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -348,3 +351,118 @@ def test_strip_search_bounds_change_no_decision(aspect):
             least = min(exact, key=lambda e: (e[0], e[1]))
             u, discs = D._least_strips(Q, got)
             assert len(discs) == least[1] and u == pytest.approx(least[0], rel=1e-12)
+
+
+def _boxes(parts, seed):
+    """A closed mesh: the union of boxes ``(extents, centre)`` (manifold3d), moved rigidly."""
+    from scipy.spatial.transform import Rotation
+
+    boxes = []
+    for ext, at in parts:
+        b = trimesh.creation.box(extents=ext)
+        b.apply_translation(at)
+        boxes.append(b)
+    m = trimesh.boolean.union(boxes, engine="manifold")
+    R = Rotation.random(random_state=seed).as_matrix()
+    t = np.array([3.0, -2.0, 1.5])
+    m.apply_transform(np.r_[np.c_[R, t], [[0, 0, 0, 1]]])
+    rng = np.random.default_rng(seed)
+    inside = np.concatenate([rng.uniform(-0.5, 0.5, (4000, 3)) * ext + at for ext, at in parts]) @ R.T + t
+    return np.asarray(m.vertices), np.asarray(m.faces), inside
+
+
+_L = [([1.0, 0.1, 0.1], [0.5, 0, 0]), ([0.1, 0.1, 1.0], [1.0, 0, 0.5])]
+_Z = [([0.8, 0.1, 0.1], [0.4, 0, 0]), ([0.1, 0.1, 1.2], [0.8, 0, 0.6]), ([0.8, 0.1, 0.1], [1.2, 0, 1.2])]
+
+
+@pytest.mark.parametrize("k", [2, 3, 5])
+def test_slab_pieces_hold_each_slab_of_the_solid(k):
+    """Each slab's points hold (in their convex hull) the solid's part in that slab: points
+    drawn in the boxes the solid is made of, sorted into slabs by their own height."""
+    from scipy.spatial import Delaunay
+
+    from bimclimb.kernels.decompose import slab_pieces
+
+    V, F, inside = _boxes(_Z, 5)
+    axis = np.array([0.3, -0.5, 0.8])
+    axis /= np.linalg.norm(axis)
+    pieces = slab_pieces(V, F, axis, k)
+    assert len(pieces) == k
+    t, tv = inside @ axis, V @ axis
+    edges = np.linspace(tv.min(), tv.max(), k + 1)
+    for i, P in enumerate(pieces):
+        own = inside[(t >= edges[i]) & (t <= edges[i + 1])]
+        assert (Delaunay(P).find_simplex(own, tol=1e-9) >= 0).all(), i
+        assert (P @ axis >= edges[i] - 1e-9).all() and (P @ axis <= edges[i + 1] + 1e-9).all()
+
+
+@pytest.mark.parametrize("shape, at_most", [(_L, 3), (_Z, 5)])
+def test_bent_members_decompose_in_a_few_slabs_within_the_bound(shape, at_most):
+    """An L and a Z bar (a bent pipe, a bracket): one cylinder is over twice their hull;
+    covering their hull cannot help (it was 30 and 17 cylinders at 1.59 and 1.71x);
+    slabs across them give a few cylinders within 1.5x the hull, holding the solid."""
+    from bimclimb.kernels.cylinder import enveloping_cylinder
+    from bimclimb.kernels.decompose import decompose
+
+    V, F, inside = _boxes(shape, 2)
+    hv = ConvexHull(V).volume
+    assert enveloping_cylinder(V).volume > 2 * hv
+    cyls = decompose(V, F, hv)
+    assert len(cyls) <= at_most
+    assert sum(c.volume for c in cyls) <= 1.5 * hv
+    assert contains_any(cyls, np.concatenate([inside, V]), 1e-9).all()
+
+
+def test_hull_covers_hold_every_point_of_near_coplanar_clouds():
+    """Boxes with near-duplicate corners and points jittered off their faces (as slab parts
+    of real meshes are): qhull triangulates them into slivers, whose own cross products tilt
+    their planes; the hexagonal pieces' tops came out low (4 of these 40 lost a point, by
+    up to 20 um).  Every point is inside the cover."""
+    from scipy.spatial.transform import Rotation
+
+    from bimclimb.kernels.decompose import cover_convex
+
+    rng = np.random.default_rng(0)
+    for trial in range(40):
+        size = rng.uniform(0.02, 0.2, 3)
+        corners = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)]) * size
+        face = rng.uniform(0, 1, (30, 3))
+        axis = rng.integers(3, size=30)
+        face[np.arange(30), axis] = rng.integers(2, size=30)
+        P = np.vstack([corners, corners + rng.normal(scale=1e-9, size=corners.shape),
+                       face * size + rng.normal(scale=1e-7, size=(30, 3))])
+        P = P @ Rotation.random(random_state=trial).as_matrix().T
+        assert contains_any(cover_convex(P), P, 1e-9).all(), trial
+
+
+def test_a_flat_outline_prism_gets_the_member_cylinder_and_a_plate_its_disc():
+    """A 3.2 m member drawn as its side outline pushed 3 cm through: the smallest cylinder
+    runs along the member (its disc along the extrusion is 1.6 m wide); a square plate keeps
+    its disc, the smaller."""
+    from bimclimb.kernels.cylinder import Cylinder, contains, prism_or_smaller
+
+    outline = np.array([[0, 0], [3.2, 0], [3.2, 0.025], [3.195, 0.03], [0.005, 0.03], [0, 0.025]])
+    for depth, expect_member in ((0.03, True), (None, False)):
+        P = outline if depth else np.array([[0, 0], [1, 0], [1, 1], [0, 1.0]])
+        d = depth or 0.02
+        pts = np.concatenate([np.c_[P, np.zeros(len(P))], np.c_[P, np.full(len(P), d)]])
+        from bimclimb.kernels.cylinder import min_enclosing_circle
+
+        c, r = min_enclosing_circle(P)
+        disc = Cylinder(np.array([*c, 0.0]), np.array([*c, d]), r, True)
+        got = prism_or_smaller(pts, disc)
+        assert contains(got, pts, 1e-9).all()
+        if expect_member:
+            assert not got.exact and got.length == pytest.approx(3.2, abs=0.01)
+            assert got.radius < 0.03  # the 3 x 3 cm section's half diagonal is 0.021
+        else:
+            assert got is disc
+
+
+def test_equal_meshes_share_one_key():
+    from bimclimb.compiler.geometry import mesh_key
+
+    V = np.random.default_rng(1).normal(size=(12, 3))
+    F = np.array([[0, 1, 2], [2, 3, 4]])
+    assert mesh_key(V, F) == mesh_key(V.copy(), F.astype(np.int32))
+    assert mesh_key(V, F) != mesh_key(V + 1e-12, F)

@@ -100,7 +100,11 @@ def test_real_frames_contain_their_vertices(real_dir):
     for fr in result.map.frames:
         cyl = Cylinder(np.array(fr.p0), np.array(fr.p1), fr.radius)
         assert contains(cyl, meshes[fr.guid].vertices, 1e-6).all(), fr.guid
-    assert sum(fr.exact for fr in result.map.frames) >= 16  # Revit mullions are straight prisms
+    assert sum(fr.exact for fr in result.map.frames) >= 15  # Revit mullions are straight prisms
+    # but one is drawn as its 3.2 m side outline pushed 3 cm: not a 1.6 m disc, a member's
+    # cylinder along its length (eq. 6: the smallest)
+    odd = next(fr for fr in result.map.frames if fr.guid == "09J5N7xMHBfQZeQGAEMom1")
+    assert not odd.exact and odd.radius < 0.05 and np.linalg.norm(np.subtract(odd.p1, odd.p0)) > 3.0
 
 
 def test_revit_panels_extruded_either_way_give_their_glass_face(real_dir):

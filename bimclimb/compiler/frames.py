@@ -19,8 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..kernels.cylinder import Cylinder, cylinder_along, enveloping_cylinder, min_enclosing_circle
-from ..kernels.decompose import PROFILE_TARGET, cover_profile, decompose, disc_union_area, union_volume
+from ..kernels.cylinder import Cylinder, cylinder_along, enveloping_cylinder, min_enclosing_circle, prism_or_smaller
+from ..kernels.decompose import COMPONENT_TARGET, PROFILE_TARGET, shadow_cover, cover_profile, decompose, disc_union_area, union_volume
 from ..kernels.polygon import plane_basis
 from ..kernels.hull import (
     HullMesh,
@@ -191,8 +191,9 @@ def _analyse(shape: Shape, profiles: dict[str, list | None]) -> _Local:
         flat, area = hit
         hull = flat.with_depth(shape.depth)
         vol = area * shape.depth
+        single = _flat_prism_cylinder(hull, c)
         parts = None
-        if c.volume > DECOMPOSE_ABOVE * vol:
+        if single.volume > DECOMPOSE_ABOVE * vol:
             if abs(c.axis[2]) > 1 - 1e-12:
                 # discs over the profile: one cover serves every depth of the profile
                 dkey = "discs/" + pkey
@@ -200,8 +201,13 @@ def _analyse(shape: Shape, profiles: dict[str, list | None]) -> _Local:
                     profiles[dkey] = _profile_discs(hull.vertices, c)
                 discs = profiles[dkey]
                 if discs is not None:
-                    return _Local(c, hull, None, False, discs, float(c.p1[2] - c.p0[2]))
+                    return _Local(single, hull, None, False, discs, float(c.p1[2] - c.p0[2]))
             parts = _section_cover(hull.vertices, c, profiles, None)
+            if single is not c:  # and over the shadow along the smaller cylinder
+                other = shadow_cover(hull.vertices, single.axis, COMPONENT_TARGET, profiles)
+                if other is not None and (parts is None or _rank(other, vol) < _rank(parts, vol)):
+                    parts = other
+        c = single
     else:
         c = _mesh_cylinder(shape)
         try:
@@ -257,7 +263,8 @@ def _section_numbers(P: np.ndarray, radius: float | None) -> tuple:
 def _prism_cylinder(prism: Prism, section: tuple | None = None) -> Cylinder:
     """Exact cylinder of a right prism, in its solid frame: the section's minimal enclosing
     circle, along the extrusion — or, for a box longer across than deep, along its longest
-    edge, as the mesh path chooses the longest prism direction.  ``section``: the profile's
+    edge, as the mesh path chooses the longest prism direction (a flatter one:
+    :func:`_flat_prism_cylinder`).  ``section``: the profile's
     :func:`_section_numbers` (computed when not given)."""
     P = prism.profile
     d = prism.depth
@@ -272,6 +279,14 @@ def _prism_cylinder(prism: Prism, section: tuple | None = None) -> Cylinder:
             axis = np.array([edge[0], edge[1], 0.0])
             return enveloping_cylinder(local, np.array([axis / np.linalg.norm(axis)]))
     return Cylinder(np.array([cx, cy, 0.0]), np.array([cx, cy, d]), r, True)
+
+
+def _flat_prism_cylinder(hull: HullMesh, c: Cylinder) -> Cylinder:
+    """The prism's exact cylinder ``c``, or a smaller one over any axis when ``c`` is a flat
+    disc (:func:`~bimclimb.kernels.cylinder.prism_or_smaller`, as the mesh path does: a
+    3.2 m Revit mullion drawn as its side outline pushed 3 cm was a disc of 1.6 m radius,
+    84x its hull)."""
+    return prism_or_smaller(hull.vertices, c)
 
 
 def _canonical_parts(P0: np.ndarray, P1: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, ...]:

@@ -17,6 +17,7 @@ The paths give the same shapes (obstacles from boolean bodies: shapes enclosing 
 
 from __future__ import annotations
 
+import hashlib
 import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -55,6 +56,16 @@ class Mesh:
 
 
 Shape = Mesh | Prism
+
+
+def mesh_key(vertices: np.ndarray, faces: np.ndarray) -> str:
+    """A key of a local mesh's content: equal for equal meshes, whatever representation
+    they came from (Tekla writes each member's body anew: 127 meshed obstacles of its mini
+    project are 46 distinct meshes)."""
+    h = hashlib.blake2b(digest_size=16)
+    h.update(np.ascontiguousarray(vertices, dtype=np.float64).tobytes())
+    h.update(np.ascontiguousarray(faces, dtype=np.int64).tobytes())
+    return "mesh#" + h.hexdigest()
 
 
 def settings() -> ifcopenshell.geom.settings:
@@ -199,15 +210,15 @@ def mesh_elements(
             if key not in cache:
                 v = np.frombuffer(geom.verts_buffer, dtype=np.float64).reshape(-1, 3).copy()
                 fc = np.frombuffer(geom.faces_buffer, dtype=np.int32).reshape(-1, 3).astype(np.int64)
-                cache[key] = (v, fc)
-            v, fc = cache[key]
+                cache[key] = (v, fc, mesh_key(v, fc))
+            v, fc, content = cache[key]
             m = np.array(shape.transformation.matrix, dtype=np.float64).reshape(4, 4).T
             if v.shape[0] and fc.shape[0] and _has_area(v, fc):
                 try:
                     placement = placements(by_guid[shape.guid].ObjectPlacement)
                 except Exception:
                     placement = m
-                meshes[shape.guid] = Mesh(key, v, fc, m, placement)
+                meshes[shape.guid] = Mesh(content, v, fc, m, placement)
             done += 1
             if progress is not None:
                 progress(done)

@@ -105,7 +105,7 @@ def obstacle_shapes(
     ``fast_path=False`` meshes every first operand with the kernel (the reference the
     prisms are tested against).  Elements this cannot treat are left out (the kernel meshes
     their true body)."""
-    from .geometry import KERNEL, Mesh, _has_area, settings as kernel_settings
+    from .geometry import KERNEL, Mesh, _has_area, mesh_key, settings as kernel_settings
 
     s = settings or kernel_settings()
     reader = _OperandReader(model_file, unit_scale, s, kernel or KERNEL)
@@ -145,7 +145,7 @@ def obstacle_shapes(
             except Exception:  # noqa: BLE001
                 continue
             matrix = placement if mapped is None else placement @ mapped
-            shape = Mesh(f"operand#{key}", v, fc, matrix, placement)
+            shape = Mesh(mesh_key(v, fc), v, fc, matrix, placement)
         out[e.guid] = shape
         if cuts:
             issues.append(Issue(e.guid, e.ifc_class,

@@ -257,7 +257,37 @@ def enveloping_cylinder(
     for a in by_length:
         if is_prism_along(pts, a):
             c = cylinder_along(pts, a)
-            return Cylinder(c.p0, c.p1, c.radius, True)
+            return prism_or_smaller(pts, Cylinder(c.p0, c.p1, c.radius, True), refine)
+    return _smallest(pts, cands, refine)
+
+
+def prism_or_smaller(points: np.ndarray, exact: Cylinder, refine: bool = True) -> Cylinder:
+    """A prism's cylinder: ``exact`` (along the prism), or, when that is a disc wider than
+    long (a plate; a member drawn as its side outline pushed through its thickness), the
+    smallest cylinder over the principal axes of ``points`` (refined), when it is smaller.
+    Both compiler paths (a profile's prism, the kernel's mesh) come here with the same hull
+    vertices, so they choose alike."""
+    if 2 * exact.radius <= exact.length:
+        return exact
+    # the search runs in the points' own principal frame (signs and row order fixed by the
+    # points), so a prism read in its solid's frame and its mesh in the element's frame
+    # take the same steps to the same cylinder
+    pts = _hull_points(points)
+    o = pts.mean(axis=0)
+    _, _, vt = np.linalg.svd(pts - o, full_matrices=False)
+    Q = (pts - o) @ vt.T
+    far = np.abs(Q).argmax(axis=0)
+    flip = np.where(Q[far, np.arange(3)] < 0, -1.0, 1.0)
+    vt, Q = vt * flip[:, None], Q * flip
+    r = np.round(Q, 9)
+    Q = Q[np.lexsort((r[:, 2], r[:, 1], r[:, 0]))]
+    c = _smallest(Q, list(np.eye(3)), refine)
+    other = Cylinder(o + c.p0 @ vt, o + c.p1 @ vt, c.radius)
+    return other if other.volume < exact.volume else exact
+
+
+def _smallest(pts: np.ndarray, cands: list[np.ndarray], refine: bool) -> Cylinder:
+    """The smallest-volume cylinder along ``cands`` (then refined) holding ``pts``."""
     along = _Along(pts)
     best = min((along(a) for a in cands), key=lambda c: (c.volume, -c.length))
     if refine:

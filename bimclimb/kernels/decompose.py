@@ -60,17 +60,18 @@ class _Piecewise:
         self.uv = rel @ self.basis.T
         self.t = rel @ self.axis
         F = hull.faces
-        a, b, c = rel[F[:, 0]], rel[F[:, 1]], rel[F[:, 2]]
-        n = np.cross(b - a, c - a)
-        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        from scipy.spatial import ConvexHull
+
+        # the facets' planes as qhull fits them: a sliver triangle's own cross product can
+        # tilt its plane enough to cut the hull (10 um on a 0.1 m Tekla part)
+        planes = np.unique(ConvexHull(rel).equations, axis=0)
+        n, self.off = planes[:, :3], -planes[:, 3]
         self.nuv = n @ self.basis.T
         self.nt = n @ self.axis
-        self.off = np.einsum("ij,ij->i", n, a)
         edges = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
         edges = np.unique(np.sort(edges, axis=1), axis=0)
         self.e0 = self.uv[edges[:, 0]]
         self.e1 = self.uv[edges[:, 1]]
-        from scipy.spatial import ConvexHull
 
         self.footprint = self.uv[ConvexHull(self.uv).vertices]  # CCW
         scale = float(np.abs(rel).max()) or 1.0
@@ -535,7 +536,7 @@ def cover_convex(points: np.ndarray, target: float = COMPONENT_TARGET, cache: di
     # first the cheap cover: discs over the hull's shadow along an axis, each spanning the
     # hull's whole extent along it (tight for a near-prism such as a notched beam)
     for axis in (vt[2], vt[0]):
-        cyls = _shadow_cover(hull.vertices, axis, target, cache)
+        cyls = shadow_cover(hull.vertices, axis, target, cache)
         if cyls is not None and _volume(cyls) <= target * hv and (
                 best_ok is None or (len(cyls), _volume(cyls)) < (len(best_ok), _volume(best_ok))):
             best_ok = cyls
@@ -561,7 +562,7 @@ def cover_convex(points: np.ndarray, target: float = COMPONENT_TARGET, cache: di
     return best_ok if best_ok is not None else best
 
 
-def _shadow_cover(points: np.ndarray, axis: np.ndarray, target: float, cache: dict | None = None) -> list[Cylinder] | None:
+def shadow_cover(points: np.ndarray, axis: np.ndarray, target: float, cache: dict | None = None) -> list[Cylinder] | None:
     """Cylinders along ``axis`` over :func:`cover_profile`'s discs of the points' shadow on
     the plane across it, from the lowest to the highest point along it."""
     axis = axis / np.linalg.norm(axis)
@@ -580,29 +581,138 @@ def _shadow_cover(points: np.ndarray, axis: np.ndarray, target: float, cache: di
     return out
 
 
+#: slab counts tried across a component whose hull fits its cover badly (a bent pipe, a
+#: cast-in bracket: the covers of its hull cannot go below the hull's volume)
+SLAB_COUNTS = (2, 3, 4, 5, 6, 8, 10, 12, 16)
+#: a component's hull cover of more cylinders than this is also tried in slabs (fewer may do)
+SLAB_ABOVE = 4
+#: slab counts stop after two that bring the least volume down by less than 5 %
+SLAB_GAIN = 0.95
+
+
+def slab_pieces(vertices: np.ndarray, faces: np.ndarray, axis: np.ndarray, k: int,
+                edges: np.ndarray | None = None) -> list[np.ndarray]:
+    """Points ``(p, 3)`` whose convex hull holds each of ``k`` equal slabs' part of the closed
+    mesh (slabs across ``axis``, from its lowest to its highest vertex), in order: the
+    vertices in the slab and the points where the mesh's edges cross the slab's planes.  A
+    plane meets the solid in a region bounded by where it cuts the faces, segments between
+    edge crossings, so the part's corners are among these points.  ``edges``: the mesh's
+    (:func:`mesh_edges`), when the caller slices it more than once."""
+    axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    t = vertices @ axis
+    lo, hi = float(t.min()), float(t.max())
+    cuts = lo + (hi - lo) * np.arange(1, k) / k
+    E = mesh_edges(faces) if edges is None else edges
+    ta, tb = t[E[:, 0]], t[E[:, 1]]
+    tmin, tmax = np.minimum(ta, tb), np.maximum(ta, tb)
+    slab = np.searchsorted(cuts, t, side="right")
+    parts: list[list[np.ndarray]] = [[vertices[slab == i]] for i in range(k)]
+    tol = 1e-12 * max(1.0, abs(lo), abs(hi))
+    for j, c in enumerate(cuts):
+        cross = (tmin < c) & (tmax > c)
+        if cross.any():
+            a, b = ta[cross], tb[cross]
+            p0, p1 = vertices[E[cross, 0]], vertices[E[cross, 1]]
+            pts = p0 + ((c - a) / (b - a))[:, None] * (p1 - p0)
+            parts[j].append(pts)
+            parts[j + 1].append(pts)
+        on = np.abs(t - c) <= tol  # a vertex on the plane is a corner of both
+        if on.any():
+            parts[j].append(vertices[on])
+            parts[j + 1].append(vertices[on])
+    out = [np.concatenate(p) for p in parts]
+    return [p for p in out if p.shape[0]]
+
+
+def mesh_edges(faces: np.ndarray) -> np.ndarray:
+    """``(e, 2)``: each edge of the triangles ``faces: (m, 3)`` once."""
+    F = np.asarray(faces, dtype=np.int64)
+    E = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
+    n = int(E.max()) + 1 if E.size else 1
+    key = np.unique(E[:, 0] * n + E[:, 1])  # one integer an edge: a faster unique than rows
+    return np.stack([key // n, key % n], axis=1)
+
+
+def cover_slabs(vertices: np.ndarray, faces: np.ndarray, budget: float, limit: int = MAX_CYLINDERS
+                ) -> list[Cylinder] | None:
+    """One cylinder per slab's part of the closed mesh (:func:`slab_pieces`; each part's
+    smallest along its principal axes): the fewest slabs across one of the mesh's principal axes
+    (the least volume of one count) whose total is within ``budget``, at most ``limit``
+    cylinders; else the least total volume tried; None when no count is tried."""
+    rel = vertices - vertices.mean(axis=0)
+    _, _, vt = np.linalg.svd(rel, full_matrices=False)
+    edges = mesh_edges(faces)
+    least = None
+    idle = 0
+    for k in SLAB_COUNTS:
+        if k > limit:
+            break
+        fits = None
+        before = math.inf if least is None else least[0]
+        for axis in vt:
+            cyls = [_piece_cylinder(p) for p in slab_pieces(vertices, faces, axis, k, edges)]
+            v = _volume(cyls)
+            if least is None or v < least[0]:
+                least = (v, cyls)
+            if v <= budget and (fits is None or v < fits[0]):
+                fits = (v, cyls)
+        if fits is not None:
+            return fits[1]
+        # more slabs stopped paying (a plate: every slab's part is as wide as the plate)
+        idle = idle + 1 if least[0] > SLAB_GAIN * before else 0
+        if idle >= 2:
+            break
+    return None if least is None else least[1]
+
+
+def _piece_cylinder(points: np.ndarray) -> Cylinder:
+    """The smallest of the cylinders along the principal axes of ``points`` (a slab's part:
+    few points, many of them on its two planes; no hull taken, no refinement)."""
+    from .cylinder import _Along, _candidate_axes
+
+    along = _Along(points)
+    return min((along(a) for a in _candidate_axes(points, None)), key=lambda c: (c.volume, -c.length))
+
+
 def decompose(vertices: np.ndarray, faces: np.ndarray, hull_volume: float | None = None,
               target: float = COMPONENT_TARGET, cache: dict | None = None) -> list[Cylinder]:
     """Cylinders whose union encloses the closed mesh ``vertices: (n, 3)``, ``faces:
     (m, 3)``: each connected component in its own smallest cylinder; while the total is
     above ``target`` x ``hull_volume`` (the whole mesh's hull), the components wasting most
-    are covered by :func:`cover_convex` instead.  ``cache``: :func:`cover_profile`'s, kept
-    across calls (members of one section at many places share their shadows' discs)."""
-    comps = [vertices[c] for c in components(vertices, faces)]
+    are covered by :func:`cover_convex` instead, or by :func:`cover_slabs` where that fits
+    the component's hull volume with fewer cylinders, or with less volume when neither fits.
+    ``cache``: :func:`cover_profile`'s, kept across calls (members of one section at many
+    places share their shadows' discs)."""
+    index = components(vertices, faces)
+    comps = [vertices[c] for c in index]
     if hull_volume is None:
         hull_volume = convex_hull(vertices).volume
     parts: list[list[Cylinder]] = []
     waste: list[float] = []
+    hulls: list[float] = []
     for pts in comps:
         single = enveloping_cylinder(pts, refine=False)
         parts.append([single])
         try:
-            waste.append(single.volume - convex_hull(pts).volume)
+            hulls.append(convex_hull(pts).volume)
         except ValueError:
-            waste.append(0.0)
+            hulls.append(0.0)
+        waste.append(single.volume - hulls[-1] if hulls[-1] else 0.0)
     for i in sorted(range(len(comps)), key=lambda i: -waste[i]):
         if sum(_volume(p) for p in parts) <= target * hull_volume:
             break
-        parts[i] = cover_convex(comps[i], target, cache)
+        cover = cover_convex(comps[i], target, cache)
+        budget = target * hulls[i]
+        fits = _volume(cover) <= budget
+        if hulls[i] > 0 and (not fits or len(cover) > SLAB_ABOVE):
+            remap = np.full(vertices.shape[0], -1, dtype=np.int64)
+            remap[index[i]] = np.arange(index[i].size)
+            own = remap[np.asarray(faces, dtype=np.int64)]
+            own = own[(own >= 0).all(axis=1)]
+            slabs = cover_slabs(comps[i], own, budget, len(cover) - 1 if fits else MAX_CYLINDERS)
+            if slabs is not None and (_volume(slabs) <= budget or (not fits and _volume(slabs) < _volume(cover))):
+                cover = slabs
+        parts[i] = cover
     return [c for p in parts for c in p]
 
 
