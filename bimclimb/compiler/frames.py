@@ -354,31 +354,55 @@ def _world_hulls(rows) -> list[HullMesh | None]:
     return hulls
 
 
+def shape_key(shape: Shape) -> str:
+    """The key of a shape's analysis (:func:`analyse_shapes`): equal keys, equal analyses."""
+    return ("p" if isinstance(shape, Prism) else "m") + shape.key
+
+
+def analyse_shapes(shapes: list[Shape]) -> dict[str, "_Local | str"]:
+    """Each distinct local shape's cylinder, hull and decomposition (in its own frame), by
+    :func:`shape_key`; the reason instead where it fails.  One cache of sections serves
+    them all (run the shapes of one profile together)."""
+    profiles: dict[str, list | None] = {}
+    out: dict[str, _Local | str] = {}
+    for shape in shapes:
+        key = shape_key(shape)
+        if key not in out:
+            try:
+                out[key] = _analyse(shape, profiles)
+            except (ValueError, np.linalg.LinAlgError) as exc:
+                out[key] = str(exc)
+    return out
+
+
 def extract_frames(
     elements: tuple[ElementInfo, ...], kind: str, shapes: dict[str, Shape],
-    progress: Callable[[int], None] | None = None,
+    progress: Callable[[int], None] | None = None, analysed: dict[str, "_Local | str"] | None = None,
 ) -> tuple[list[FrameOut], list[Issue]]:
     """The enveloping cylinder, hull and decomposition of each element; ``progress(done)``
-    after each element whose shape was analysed (the costly part)."""
+    after each element whose shape was analysed (the costly part).  ``analysed``: shapes
+    analysed already (:func:`analyse_shapes`, by worker processes)."""
     out: list[FrameOut] = []
     issues: list[Issue] = []
-    cache: dict[str, _Local] = {}
+    cache: dict[str, _Local | str] = dict(analysed or {})
     profiles: dict[str, list | None] = {}
     rows: list[tuple[ElementInfo, Cylinder, _Local, np.ndarray]] = []
     for done, info in enumerate(elements, 1):
         shape = shapes.get(info.guid)
         if shape is None:
             continue
-        key = ("p" if isinstance(shape, Prism) else "m") + shape.key
+        key = shape_key(shape)
         if key not in cache:
             if progress is not None:
                 progress(done - 1)
             try:
                 cache[key] = _analyse(shape, profiles)
             except (ValueError, np.linalg.LinAlgError) as exc:
-                issues.append(Issue(info.guid, info.ifc_class, f"{kind} skipped: {exc}", "cylinder-failed"))
-                continue
+                cache[key] = str(exc)
         local = cache[key]
+        if isinstance(local, str):
+            issues.append(Issue(info.guid, info.ifc_class, f"{kind} skipped: {local}", "cylinder-failed"))
+            continue
         rows.append((info, _moved(local.cylinder, shape.matrix[:3, :3], shape.matrix[:3, 3]), local, shape.matrix))
     if progress is not None:
         progress(len(elements))

@@ -23,9 +23,9 @@ from typing import Any
 # fork and to send its results back, so it pays only for ~0.5 s of work or more.
 #: elements for the kernel to mesh (a few milliseconds each)
 MIN_MESHES = 200
-#: frames-stage work, in units of one prism profile's analysis (~10 ms with its
-#: decomposition; a mesh's counts 8, every element 0.02: the cached ones cost little).  The
-#: 1,680 members of Table I row 5 (6 shapes) stay in-process; Tekla's 2,203 go to the pool.
+#: frames-stage work, in units of one distinct prism profile's analysis (~10 ms with its
+#: decomposition; a distinct mesh's counts 8; elements sharing a shape cost nothing more).
+#: The 1,680 members of Table I row 5 (6 shapes) stay in-process; Tekla's 2,203 go to the pool.
 MIN_FRAME_WORK = 60.0
 
 # the task of the pool being run: set before the workers fork, read by them
@@ -127,40 +127,47 @@ def run_groups(fn: Callable[[Any], Any], items: Sequence[Any], groups: list[list
 
 def extract_frames(elements, kind: str, shapes: dict, progress: Callable[[int], None] | None = None,
                    jobs: int = 1) -> tuple[list, list]:
-    """:func:`bimclimb.compiler.frames.extract_frames` over ``jobs`` workers: the elements
-    grouped by the local geometry they share (a profile, a mesh: one group computes each
-    per-shape analysis once, as one job does), the groups dealt into chunks of about equal
-    work, the results put back in input order."""
+    """:func:`bimclimb.compiler.frames.extract_frames` with the costly part over ``jobs``
+    workers: each distinct local shape analysed once (:func:`~.frames.analyse_shapes`), the
+    shapes of one profile in one chunk (they share its section's numbers), chunks of about
+    equal work; what comes back is one analysis a shape, not one result an element, and
+    placing every element in the world stays here (batched), as one job does."""
     from .extrusions import Prism
-    from .frames import extract_frames as serial
+    from .frames import analyse_shapes, extract_frames as serial, shape_key
 
     if jobs <= 1 or not can_fork():
         return serial(elements, kind, shapes, progress)
-    groups: dict[str, list[int]] = {}
-    keys: dict[str, set[str]] = {}
-    cost: dict[str, float] = {}
-    for i, info in enumerate(elements):
+    firsts: dict[str, object] = {}
+    count: dict[str, int] = {}
+    for info in elements:
         shape = shapes.get(info.guid)
         if shape is None:
             continue
+        key = shape_key(shape)
+        firsts.setdefault(key, shape)
+        count[key] = count.get(key, 0) + 1
+    groups: dict[str, list[int]] = {}
+    cost: dict[str, float] = {}
+    keys = list(firsts)
+    for i, key in enumerate(keys):
+        shape = firsts[key]
         prism = isinstance(shape, Prism)
-        group = ("p" + shape.key.rsplit("/", 1)[0]) if prism else ("m" + shape.key)
+        group = ("p" + shape.key.rsplit("/", 1)[0]) if prism else key
         groups.setdefault(group, []).append(i)
-        if shape.key not in keys.setdefault(group, set()):
-            keys[group].add(shape.key)
-            cost[group] = cost.get(group, 0.0) + (1.0 if prism else 8.0)  # a mesh's analysis costs more
+        cost[group] = cost.get(group, 0.0) + (1.0 if prism else 8.0)  # a mesh's analysis costs more
     names = list(groups)
-    weights = [cost[g] + 0.02 * len(groups[g]) for g in names]
+    weights = [cost[g] for g in names]
     if sum(weights) < MIN_FRAME_WORK:
         return serial(elements, kind, shapes, progress)
-    results = run_groups(lambda chunk: serial(chunk, kind, shapes), elements, [groups[g] for g in names], weights,
-                         jobs, progress)
-    index = {info.guid: i for i, info in enumerate(elements)}
-    outs = sorted((o for r in results for o in r[0]), key=lambda o: index[o.info.guid])
-    issues = sorted((x for r in results for x in r[1]), key=lambda x: index.get(x.guid, -1))
-    if progress is not None:
-        progress(len(elements))
-    return outs, issues
+    shapes_in_order = [firsts[k] for k in keys]
+
+    def tick(n_shapes: int) -> None:  # the shapes done, as elements, for the progress line
+        if progress is not None:
+            progress(min(len(elements), round(n_shapes / len(keys) * len(elements))))
+
+    results = run_groups(analyse_shapes, shapes_in_order, [groups[g] for g in names], weights, jobs, tick)
+    analysed = {k: v for r in results for k, v in r.items()}
+    return serial(elements, kind, shapes, progress, analysed)
 
 
 def mesh_elements(model_file, elements, unit_scale: float, progress: Callable[[int], None] | None = None,
