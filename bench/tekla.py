@@ -5,8 +5,9 @@ kernel pass over the whole file, in the same run, alternating, the same repeats 
   IfcElement (one thread, the fastest kernel, local coordinates);
 - compile: ``compile_model(jobs=1)`` + writing the map (in-process, after one warm-up).
 
-Goal (MET / MISSED; exit status 1 on a miss): compile <= 0.5x the bare kernel pass, both on
-one core.  Also printed: the per-shape cache hit rate, the stages, the envelope/hull volume
+Goals (MET / MISSED; exit status 1 on a miss): compile <= 0.5x the bare kernel pass, both on
+one core; every member whose one cylinder is over twice its hull's volume decomposed within
+1.5x (issue 9's obstacles).  Also printed: the per-shape cache hit rate, the stages, the envelope/hull volume
 ratios, the conservative (uncut boolean) obstacles, and the scaling with ``--jobs``: compile
 with N workers against the kernel pass with N threads, and whether the map bytes equal one
 job's.
@@ -86,6 +87,10 @@ def main() -> int:
     if ob:
         print(f"envelope / hull volume: one cylinder mean {ob['cylinder']['mean']:.2f} worst {ob['cylinder']['worst']:.2f}; "
               f"with {ob['decomposed']} decompositions mean {ob['best']['mean']:.2f} worst {ob['best']['worst']:.2f}")
+        covered = ob["within"] == ob["needed"]
+        print(f"decompositions owed (one cylinder over 2x the hull): {ob['needed']}, within 1.5x: {ob['within']} "
+              f"(goal: all) {'MET' if covered else 'MISSED'}" + ("" if covered else f"; worst: {', '.join(ob['missed'][:5])}"))
+        ok = ok and covered
     return 0 if ok else 1
 
 
