@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..kernels.cylinder import Cylinder, cylinder_along, enveloping_cylinder, min_enclosing_circle
-from ..kernels.decompose import PROFILE_TARGET, cover_profile, decompose, disc_union_area, union_volume
+from ..kernels.cylinder import Cylinder, cylinder_along, enveloping_cylinder, min_enclosing_circle, prism_or_smaller
+from ..kernels.decompose import COMPONENT_TARGET, PROFILE_TARGET, shadow_cover, cover_profile, decompose, disc_union_area, union_volume
 from ..kernels.polygon import plane_basis
 from ..kernels.hull import (
     HullMesh,
@@ -192,19 +192,25 @@ def _analyse(shape: Shape, profiles: dict[str, list | None]) -> _Local:
         flat, area = hit
         hull = flat.with_depth(shape.depth)
         vol = area * shape.depth
+        single = _flat_prism_cylinder(hull, c)
         parts = None
-        d = c.p1 - c.p0
-        length = math.sqrt(d.dot(d))  # c.length and c.volume, c.axis below: the same arithmetic
-        if float(np.pi * c.radius**2 * length) > DECOMPOSE_ABOVE * vol:
-            if abs((d / length if length > 0 else _Z)[2]) > 1 - 1e-12:
+        d = single.p1 - single.p0
+        length = math.sqrt(d.dot(d))  # single.volume: the kernel property's arithmetic, once
+        if float(np.pi * single.radius**2 * length) > DECOMPOSE_ABOVE * vol:
+            if abs(c.axis[2]) > 1 - 1e-12:
                 # discs over the profile: one cover serves every depth of the profile
                 dkey = "discs/" + pkey
                 if dkey not in profiles:
                     profiles[dkey] = _profile_discs(hull.vertices, c)
                 discs = profiles[dkey]
                 if discs is not None:
-                    return _Local(c, hull, None, False, discs, float(c.p1[2] - c.p0[2]))
+                    return _Local(single, hull, None, False, discs, float(c.p1[2] - c.p0[2]))
             parts = _section_cover(hull.vertices, c, profiles, None)
+            if single is not c:  # and over the shadow along the smaller cylinder
+                other = shadow_cover(hull.vertices, single.axis, COMPONENT_TARGET, profiles)
+                if other is not None and (parts is None or _rank(other, vol) < _rank(parts, vol)):
+                    parts = other
+        c = single
     else:
         c = _mesh_cylinder(shape)
         try:
@@ -216,13 +222,10 @@ def _analyse(shape: Shape, profiles: dict[str, list | None]) -> _Local:
         vol = hull.volume
         parts = None
         if c.volume > DECOMPOSE_ABOVE * vol:
-            parts = _section_cover(hull.vertices, c, profiles, None) if c.exact else decompose(shape.local, shape.faces, vol)
+            parts = _section_cover(hull.vertices, c, profiles, None) if c.exact else decompose(shape.local, shape.faces, vol, cache=profiles)
     if parts is not None and _total(parts) >= c.volume:
         parts = None  # no better than the one cylinder
     return _Local(c, hull, None if parts is None else tuple(parts))
-
-
-_Z = np.array([0.0, 0.0, 1.0])
 
 
 def _moved(c: Cylinder, R: np.ndarray, t: np.ndarray) -> Cylinder:
@@ -263,7 +266,8 @@ def _section_numbers(P: np.ndarray, radius: float | None) -> tuple:
 def _prism_cylinder(prism: Prism, section: tuple | None = None) -> Cylinder:
     """Exact cylinder of a right prism, in its solid frame: the section's minimal enclosing
     circle, along the extrusion — or, for a box longer across than deep, along its longest
-    edge, as the mesh path chooses the longest prism direction.  ``section``: the profile's
+    edge, as the mesh path chooses the longest prism direction (a flatter one:
+    :func:`_flat_prism_cylinder`).  ``section``: the profile's
     :func:`_section_numbers` (computed when not given)."""
     P = prism.profile
     d = prism.depth
@@ -278,6 +282,14 @@ def _prism_cylinder(prism: Prism, section: tuple | None = None) -> Cylinder:
             axis = np.array([edge[0], edge[1], 0.0])
             return enveloping_cylinder(local, np.array([axis / np.linalg.norm(axis)]))
     return Cylinder(np.array([cx, cy, 0.0]), np.array([cx, cy, d]), r, True)
+
+
+def _flat_prism_cylinder(hull: HullMesh, c: Cylinder) -> Cylinder:
+    """The prism's exact cylinder ``c``, or a smaller one over any axis when ``c`` is a flat
+    disc (:func:`~bimclimb.kernels.cylinder.prism_or_smaller`, as the mesh path does: a
+    3.2 m Revit mullion drawn as its side outline pushed 3 cm was a disc of 1.6 m radius,
+    84x its hull)."""
+    return prism_or_smaller(hull.vertices, c)
 
 
 def _canonical_parts(P0: np.ndarray, P1: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -354,31 +366,55 @@ def _world_hulls(rows) -> list[HullMesh | None]:
     return hulls
 
 
+def shape_key(shape: Shape) -> str:
+    """The key of a shape's analysis (:func:`analyse_shapes`): equal keys, equal analyses."""
+    return ("p" if isinstance(shape, Prism) else "m") + shape.key
+
+
+def analyse_shapes(shapes: list[Shape]) -> dict[str, "_Local | str"]:
+    """Each distinct local shape's cylinder, hull and decomposition (in its own frame), by
+    :func:`shape_key`; the reason instead where it fails.  One cache of sections serves
+    them all (run the shapes of one profile together)."""
+    profiles: dict[str, list | None] = {}
+    out: dict[str, _Local | str] = {}
+    for shape in shapes:
+        key = shape_key(shape)
+        if key not in out:
+            try:
+                out[key] = _analyse(shape, profiles)
+            except (ValueError, np.linalg.LinAlgError) as exc:
+                out[key] = str(exc)
+    return out
+
+
 def extract_frames(
     elements: tuple[ElementInfo, ...], kind: str, shapes: dict[str, Shape],
-    progress: Callable[[int], None] | None = None,
+    progress: Callable[[int], None] | None = None, analysed: dict[str, "_Local | str"] | None = None,
 ) -> tuple[list[FrameOut], list[Issue]]:
     """The enveloping cylinder, hull and decomposition of each element; ``progress(done)``
-    after each element whose shape was analysed (the costly part)."""
+    after each element whose shape was analysed (the costly part).  ``analysed``: shapes
+    analysed already (:func:`analyse_shapes`, by worker processes)."""
     out: list[FrameOut] = []
     issues: list[Issue] = []
-    cache: dict[str, _Local] = {}
+    cache: dict[str, _Local | str] = dict(analysed or {})
     profiles: dict[str, list | None] = {}
     rows: list[tuple[ElementInfo, Cylinder, _Local, np.ndarray]] = []
     for done, info in enumerate(elements, 1):
         shape = shapes.get(info.guid)
         if shape is None:
             continue
-        key = ("p" if isinstance(shape, Prism) else "m") + shape.key
+        key = shape_key(shape)
         if key not in cache:
             if progress is not None:
                 progress(done - 1)
             try:
                 cache[key] = _analyse(shape, profiles)
             except (ValueError, np.linalg.LinAlgError) as exc:
-                issues.append(Issue(info.guid, info.ifc_class, f"{kind} skipped: {exc}", "cylinder-failed"))
-                continue
+                cache[key] = str(exc)
         local = cache[key]
+        if isinstance(local, str):
+            issues.append(Issue(info.guid, info.ifc_class, f"{kind} skipped: {local}", "cylinder-failed"))
+            continue
         rows.append((info, _moved(local.cylinder, shape.matrix[:3, :3], shape.matrix[:3, 3]), local, shape.matrix))
     if progress is not None:
         progress(len(elements))
