@@ -466,3 +466,62 @@ def test_equal_meshes_share_one_key():
     F = np.array([[0, 1, 2], [2, 3, 4]])
     assert mesh_key(V, F) == mesh_key(V.copy(), F.astype(np.int32))
     assert mesh_key(V, F) != mesh_key(V + 1e-12, F)
+
+
+def _bad_planes(V, F):
+    """How far any hull vertex lies outside any hull triangle's own plane, and the least
+    triangle area relative to its longest edge squared."""
+    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    n = np.cross(b - a, c - a)
+    nn = np.linalg.norm(n, axis=1)
+    longest = np.max([np.einsum("ij,ij->i", x, x) for x in (b - a, c - b, a - c)], axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        u = n / nn[:, None]
+        out = np.nan_to_num((V @ u.T - np.einsum("ij,ij->i", u, a)).max(), nan=np.inf)
+    return out, float((nn / longest).min())
+
+
+def test_hulls_have_no_triangle_without_area():
+    """A corner on a straight side (a Tekla purlin's profile; a vault's facet as qhull keeps
+    it) is dropped: no triangle is fanned over it, whose normal would be rounding (that
+    purlin's hull had a plane cutting 17 m through the member)."""
+    from bimclimb.kernels.hull import _hull_2d_ccw, convex_hull, prism_hull
+
+    # a profile 0.2 m wide with a corner 1e-13 m off its straight bottom side
+    P = np.array([[0.0, 0.0], [0.164, -1e-13], [0.2, 0.0], [0.2, 0.07], [0.0, 0.07]])
+    assert len(_hull_2d_ccw(P)) == 4
+    h = prism_hull(P, 17.38)
+    out, least = _bad_planes(h.vertices, h.faces)
+    assert out < 1e-9 and least > 1e-3
+    assert h.volume == pytest.approx(0.2 * 0.07 * 17.38, rel=1e-9)
+    # boxes with a point 1e-14 off an edge, moved and scaled: qhull merges its facets with
+    # that point as a corner on a straight side (14 of these 50)
+    from scipy.spatial.transform import Rotation
+
+    from bimclimb.kernels.hull import inside
+
+    rng = np.random.default_rng(0)
+    box = np.array([[x, y, z] for x in (0, 1.0) for y in (0, 0.5) for z in (0, 0.2)])
+    for t in range(50):
+        pts = np.vstack([box, [[rng.uniform(0.1, 0.9), -1e-14 * rng.uniform(), -1e-14 * rng.uniform()]]])
+        pts = pts @ Rotation.random(random_state=t).as_matrix().T * rng.uniform(1, 30)
+        h = convex_hull(pts).canonical()  # as the map writes it: facets fanned
+        out, least = _bad_planes(h.vertices, h.faces)
+        assert out < 1e-9 and least > 1e-6, t
+        assert (inside(h, pts) <= 1e-9).all()
+
+
+def test_segments_inside_a_hull_with_a_triangle_without_area_touch_it():
+    """A map written by another tool may fan a facet over a straight corner: that
+    triangle's plane is left out, so a segment wholly inside still touches (distance 0)."""
+    from bimclimb.robot.collision import segments_hull
+
+    h = convex_hull(np.array([[x, y, z] for x in (0, 2.0) for y in (0, 1.0) for z in (0, 1.0)]))
+    V = np.vstack([h.vertices, [[1.0, 0.0, 0.0]]])  # a point on the edge (0,0,0)-(2,0,0)
+    i0 = int(np.flatnonzero((np.abs(V[:8] - [0, 0, 0]).sum(axis=1) == 0))[0])
+    i2 = int(np.flatnonzero((np.abs(V[:8] - [2, 0, 0]).sum(axis=1) == 0))[0])
+    F = np.vstack([h.faces, [[i0, 8, i2]], [[i2, 8, i0]]])  # degenerate, either winding
+    d = segments_hull(np.array([[0.5, 0.5, 0.5]]), np.array([[1.5, 0.5, 0.5]]), V, F)
+    assert d[0] == 0.0
+    d = segments_hull(np.array([[0.5, 2.0, 0.5]]), np.array([[1.5, 2.0, 0.5]]), V, F)
+    assert d[0] == pytest.approx(1.0, abs=1e-12)

@@ -86,8 +86,33 @@ def mesh_volume(vertices: np.ndarray, faces: np.ndarray) -> float:
 
 
 def convex_hull(points: np.ndarray) -> HullMesh:
-    """Convex hull of ``points: (n, 3)``; raises ValueError when they span no volume."""
+    """Convex hull of ``points: (n, 3)``; raises ValueError when they span no volume.  A
+    vertex qhull keeps on a straight side of a facet (turning by less than
+    :data:`STRAIGHT`: it lies on the segment between two others, to rounding) is dropped,
+    so no facet is fanned into a triangle without area."""
     pts = np.asarray(points, dtype=float)
+    for _ in range(4):
+        hull = _qhull(pts)
+        straight = _straight_corners(hull)
+        if not straight.size:
+            return hull
+        pts = np.delete(hull.vertices, straight, axis=0)
+    return hull
+
+
+def _straight_corners(hull: "HullMesh") -> np.ndarray:
+    """Indices of the hull's vertices that some facet turns by less than :data:`STRAIGHT` at."""
+    V = hull.vertices
+    out = []
+    for g in hull.facets or ():
+        a = V[g] - V[np.roll(g, 1, axis=1)]
+        b = V[np.roll(g, -1, axis=1)] - V[g]
+        turn = np.linalg.norm(np.cross(a, b), axis=2)
+        out.append(g[turn <= STRAIGHT * np.linalg.norm(a, axis=2) * np.linalg.norm(b, axis=2)])
+    return np.unique(np.concatenate(out)) if out else np.zeros(0, dtype=np.int64)
+
+
+def _qhull(pts: np.ndarray) -> HullMesh:
     from scipy.spatial import ConvexHull, QhullError  # deferred: a second of imports
     try:
         h = ConvexHull(pts)
@@ -126,18 +151,40 @@ def convex_hull(points: np.ndarray) -> HullMesh:
     return HullMesh(V, faces, tuple(np.array(by_size[k]) for k in sorted(by_size)))
 
 
+#: a corner turning by less than this (radians) is a point on a straight side, dropped from
+#: a hull: the triangle fanned over it would have no area, and a normal made of rounding
+#: (a Tekla purlin's profile had one; its hull's plane then cut 17 m through the member)
+STRAIGHT = 1e-9
+
+
 def _hull_2d_ccw(P: np.ndarray) -> np.ndarray:
-    """The convex hull of ``P: (k, 2)``, counter-clockwise; ``P`` itself when it already is."""
+    """The convex hull of ``P: (k, 2)``, counter-clockwise, without corners on straight
+    sides (:data:`STRAIGHT`); ``P`` itself when it already is such a polygon."""
     e = P[np.r_[1:len(P), 0]] - P
     e1 = e[np.r_[1:len(e), 0]]
     cross = e[:, 0] * e1[:, 1] - e[:, 1] * e1[:, 0]
     # convex and counter-clockwise: every turn left, and one turn in all (not a polygon
     # winding twice, such as a prism's two caps projected onto each other)
-    if (cross > 0).all() and abs(np.arctan2(cross, (e * e1).sum(axis=1)).sum() - 2 * np.pi) < 1e-6:
+    if (cross > STRAIGHT * np.hypot(*e.T) * np.hypot(*e1.T)).all() and \
+            abs(np.arctan2(cross, (e * e1).sum(axis=1)).sum() - 2 * np.pi) < 1e-6:
         return P
     from scipy.spatial import ConvexHull  # deferred: a second of imports
     h = ConvexHull(P)
-    return P[h.vertices]  # qhull gives 2D hull vertices counter-clockwise
+    return _drop_straight(P[h.vertices])  # qhull gives 2D hull vertices counter-clockwise
+
+
+def _drop_straight(P: np.ndarray) -> np.ndarray:
+    """The convex polygon ``P: (k, 2)`` without its corners that turn by less than
+    :data:`STRAIGHT` (each dropped corner lies on the side joining its neighbours)."""
+    while P.shape[0] > 3:
+        prev, nxt = np.roll(P, 1, axis=0), np.roll(P, -1, axis=0)
+        a, b = P - prev, nxt - P
+        cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+        straight = cross <= STRAIGHT * np.hypot(*a.T) * np.hypot(*b.T)
+        if not straight.any():
+            break
+        P = np.delete(P, int(np.argmax(straight)), axis=0)  # one at a time: its neighbours' turns change
+    return P
 
 
 def circumscribed_polygon(centre: np.ndarray, radius: float, sides: int = CIRCLE_SIDES) -> np.ndarray:
@@ -202,14 +249,26 @@ def prism_hull(profile: np.ndarray, depth: float, radius: float | None = None) -
     return HullMesh(V, faces, groups)
 
 
+def face_planes(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit outward normals ``(k, 3)`` and offsets ``(k,)`` (``n . x <= d`` inside) of a
+    convex hull's triangles, leaving out those without area (their normals are rounding; a
+    hull from another tool may have them): the other triangles of their facet carry its
+    plane."""
+    V = np.asarray(vertices, dtype=float)
+    F = np.asarray(faces, dtype=np.int64)
+    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    n = np.cross(b - a, c - a)
+    area2 = np.linalg.norm(n, axis=1)
+    longest = np.max([np.einsum("ij,ij->i", x, x) for x in (b - a, c - b, a - c)], axis=0)
+    keep = area2 > 1e-9 * longest
+    n = n[keep] / area2[keep, None]
+    return n, np.einsum("ij,ij->i", n, a[keep])
+
+
 def inside(hull: HullMesh, points: np.ndarray) -> np.ndarray:
     """Signed distance ``(n,)`` of ``points`` outside the hull's face planes (max over
     faces; <= 0 inside)."""
-    v, f = hull.vertices, hull.faces
-    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
-    n = np.cross(b - a, c - a)
-    n /= np.linalg.norm(n, axis=1, keepdims=True)
-    d = np.einsum("ij,ij->i", n, a)
+    n, d = face_planes(hull.vertices, hull.faces)
     return (np.asarray(points, dtype=float) @ n.T - d).max(axis=1)
 
 

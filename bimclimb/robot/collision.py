@@ -20,6 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..kernels.hull import face_planes
+
 EPS = 1e-12
 
 
@@ -139,10 +141,9 @@ def segments_hull(p0, p1, vertices, faces) -> np.ndarray:
     p0 = np.atleast_2d(np.asarray(p0, dtype=float))
     p1 = np.atleast_2d(np.asarray(p1, dtype=float))
     a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
-    n = np.cross(b - a, c - a)
-    n /= np.linalg.norm(n, axis=1, keepdims=True)
-    # clip each segment against every half-space n.(x - a) <= 0: inside if what is left is not empty
-    off = np.einsum("kj,kj->k", a, n)
+    # clip each segment against every half-space n.x <= off: inside if what is left is not
+    # empty (triangles without area left out: their normals are rounding)
+    n, off = face_planes(V, F)
     h0 = p0 @ n.T - off            # (m, k)
     h1 = p1 @ n.T - off
     out0, out1 = h0 > 0, h1 > 0
