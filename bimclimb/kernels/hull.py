@@ -87,29 +87,35 @@ def mesh_volume(vertices: np.ndarray, faces: np.ndarray) -> float:
 
 def convex_hull(points: np.ndarray) -> HullMesh:
     """Convex hull of ``points: (n, 3)``; raises ValueError when they span no volume.  A
-    vertex qhull keeps on a straight side of a facet (turning by less than
-    :data:`STRAIGHT`: it lies on the segment between two others, to rounding) is dropped,
-    so no facet is fanned into a triangle without area."""
+    vertex that qhull keeps on a straight side of a facet, or next to a twin (within
+    :data:`STRAIGHT` of the side its neighbours span: a vault's merged facets, a slab part's
+    doubled corners) is dropped, the straightest first, one at a time, so no facet is fanned
+    into a triangle whose normal is rounding; every point stays within that of the hull."""
     pts = np.asarray(points, dtype=float)
-    for _ in range(4):
-        hull = _qhull(pts)
-        straight = _straight_corners(hull)
-        if not straight.size:
-            return hull
-        pts = np.delete(hull.vertices, straight, axis=0)
+    hull = _qhull(pts)
+    for _ in range(64):
+        i = _straightest_corner(hull)
+        if i is None:
+            break
+        hull = _qhull(np.delete(hull.vertices, i, axis=0))
     return hull
 
 
-def _straight_corners(hull: "HullMesh") -> np.ndarray:
-    """Indices of the hull's vertices that some facet turns by less than :data:`STRAIGHT` at."""
+def _straightest_corner(hull: "HullMesh") -> int | None:
+    """The vertex a facet passes straightest through: within :data:`STRAIGHT` x the side
+    its two neighbours span of that side (the nearest, relatively), or None."""
     V = hull.vertices
-    out = []
+    best, at = STRAIGHT, None
     for g in hull.facets or ():
-        a = V[g] - V[np.roll(g, 1, axis=1)]
-        b = V[np.roll(g, -1, axis=1)] - V[g]
-        turn = np.linalg.norm(np.cross(a, b), axis=2)
-        out.append(g[turn <= STRAIGHT * np.linalg.norm(a, axis=2) * np.linalg.norm(b, axis=2)])
-    return np.unique(np.concatenate(out)) if out else np.zeros(0, dtype=np.int64)
+        P, M, N = V[np.roll(g, 1, axis=1)], V[g], V[np.roll(g, -1, axis=1)]
+        side = N - P
+        length = np.linalg.norm(side, axis=2)
+        off = np.linalg.norm(np.cross(M - P, side), axis=2) / np.where(length > 0, length, 1.0)
+        rel = np.where(length > 0, off / np.where(length > 0, length, 1.0), 0.0)
+        k = np.unravel_index(int(np.argmin(rel)), rel.shape)
+        if rel[k] <= best:
+            best, at = float(rel[k]), int(g[k])
+    return at
 
 
 def _qhull(pts: np.ndarray) -> HullMesh:
