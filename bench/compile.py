@@ -16,6 +16,11 @@ the same number of repeats); and the cold time (a fresh ``bimclimb compile`` pro
 clock, imports included, best of ``--cold`` runs).  The paper's figures are single numbers
 from its Table I.
 
+Also per row: the read pass (``bench/facade.read_pass``: open the file and read every
+element's placement and body, each entity once, every attribute: what any compiler through
+ifcopenshell must do), best of ``--repeat``, and compile / read pass; a goal whose time is
+below the read pass is marked so.
+
 Goals (each printed MET or MISSED; the exit status is 1 when one is missed):
 - samples: warm faster than the paper on every row, >= 20x on rows 6-11 (where they were);
 - exporter: warm >= 2x faster than the paper on every row, >= 30x on rows 6-11;
@@ -39,6 +44,9 @@ sys.path.insert(0, str(ROOT))
 
 from bimclimb.compiler.pipeline import compile_model  # noqa: E402
 from bimclimb.io import write_map  # noqa: E402
+
+sys.path.insert(0, str(ROOT / "bench"))
+from facade import read_pass  # noqa: E402
 
 # Table I of seed 000: (frames, markers, glasses, milliseconds)
 PAPER = {
@@ -147,12 +155,13 @@ def main() -> int:
             every, high = GOALS[kind]
             print(f"\n[{kind}] goals: >= {every:g}x the paper on every row, >= {high:g}x on rows 6-11")
             print(f"{'row':>3} {'frames':>6} {'mark':>4} {'glass':>5} {'hits':>5} {'prof':>5} | {'paper ms':>8} {'warm ms':>8} "
-                  f"{'ratio':>7} {'goal':>6} | {'kernel ms':>9} {'ratio':>6} | {'cold ms':>8} | counts")
+                  f"{'ratio':>7} {'goal':>6} | {'read ms':>8} {'/read':>6} | {'kernel ms':>9} {'ratio':>6} | {'cold ms':>8} | counts")
             for row in rows:
                 frames, markers, glass, paper_ms = PAPER[row]
                 path = model_path(kind, row, tmp)
                 ours, res = warm(path, out, True, args.repeat)
                 kern, _ = warm(path, out, False, args.repeat)
+                read_ms = 1000.0 * min(read_pass(path) for _ in range(args.repeat))
                 cold_ms = cold(path, out, args.cold)
                 m = res.map
                 counts_ok = (
@@ -163,12 +172,17 @@ def main() -> int:
                 goal = high if row >= 6 else every
                 ratio = paper_ms / ours
                 ok = ratio >= goal and counts_ok
+                # a goal below the read pass (open the file, read every element's placement and
+                # body) cannot be met through ifcopenshell's Python access on this machine
+                floor = paper_ms / goal < read_ms
                 if not ok:
-                    misses.append(f"{kind} row {row}: {ratio:.1f}x < {goal:g}x" if counts_ok else f"{kind} row {row}: counts")
+                    why = f"{ratio:.1f}x < {goal:g}x" + (f" (goal {paper_ms / goal:.1f} ms < read pass {read_ms:.1f} ms)" if floor else "")
+                    misses.append(f"{kind} row {row}: {why}" if counts_ok else f"{kind} row {row}: counts")
                 print(f"{row:>3} {frames:>6} {markers:>4} {glass:>5} {hit_rate(path):>5.0%} {profile_hit_rate(path):>5.0%} | "
                       f"{paper_ms:>8.2f} {ours:>8.2f} "
-                      f"{ratio:>6.1f}x {'MET' if ok else 'MISSED':>6} | {kern:>9.2f} {paper_ms / kern:>5.1f}x | "
-                      f"{cold_ms:>8.1f} | {'ok' if counts_ok else 'WRONG'}")
+                      f"{ratio:>6.1f}x {'MET' if ok else 'MISSED':>6} | {read_ms:>8.2f} {ours / read_ms:>5.1f}x | "
+                      f"{kern:>9.2f} {paper_ms / kern:>5.1f}x | {cold_ms:>8.1f} | {'ok' if counts_ok else 'WRONG'}"
+                      + ("  (goal below the read pass)" if floor else ""))
                 if row == 1 and kind == "samples":
                     cold_ok = cold_ms / 1000.0 < COLD_GOAL_S
                     print(f"    cold compile of a small model (row 1): {cold_ms / 1000:.2f} s, goal < {COLD_GOAL_S:g} s: "
