@@ -515,7 +515,12 @@ def cover_profile(profile: np.ndarray, radius: float | None = None, target: floa
 
 
 def _volume(cyls: list[Cylinder]) -> float:
-    return float(sum(c.volume for c in cyls))
+    """The cylinders' union volume as :func:`union_volume` measures it: exact for parallel
+    cylinders of one extent (a shadow's discs: summing them counted their overlaps, 4x a
+    triangular bar's union), else their summed volumes."""
+    if len(cyls) == 1:
+        return cyls[0].volume
+    return union_volume([c.p0 for c in cyls], [c.p1 for c in cyls], [c.radius for c in cyls])
 
 
 def cover_convex(points: np.ndarray, target: float = COMPONENT_TARGET, cache: dict | None = None) -> list[Cylinder]:
