@@ -192,7 +192,10 @@ def _analyse(shape: Shape, profiles: dict[str, list | None]) -> _Local:
         flat, area = hit
         hull = flat.with_depth(shape.depth)
         vol = area * shape.depth
-        single = _flat_prism_cylinder(hull, c)
+        # a profile wider than deep (a plate, or a member drawn as its side outline pushed
+        # through its thickness): a smaller cylinder than the disc along the extrusion, as
+        # the mesh path takes (a 3.2 m Revit mullion drawn so was a 1.6 m disc, 84x its hull)
+        single = prism_or_smaller(hull.vertices, c)
         parts = None
         d = single.p1 - single.p0
         length = math.sqrt(d.dot(d))  # single.volume: the kernel property's arithmetic, once
@@ -267,7 +270,7 @@ def _prism_cylinder(prism: Prism, section: tuple | None = None) -> Cylinder:
     """Exact cylinder of a right prism, in its solid frame: the section's minimal enclosing
     circle, along the extrusion — or, for a box longer across than deep, along its longest
     edge, as the mesh path chooses the longest prism direction (a flatter one:
-    :func:`_flat_prism_cylinder`).  ``section``: the profile's
+    :func:`~bimclimb.kernels.cylinder.prism_or_smaller`).  ``section``: the profile's
     :func:`_section_numbers` (computed when not given)."""
     P = prism.profile
     d = prism.depth
@@ -282,14 +285,6 @@ def _prism_cylinder(prism: Prism, section: tuple | None = None) -> Cylinder:
             axis = np.array([edge[0], edge[1], 0.0])
             return enveloping_cylinder(local, np.array([axis / np.linalg.norm(axis)]))
     return Cylinder(np.array([cx, cy, 0.0]), np.array([cx, cy, d]), r, True)
-
-
-def _flat_prism_cylinder(hull: HullMesh, c: Cylinder) -> Cylinder:
-    """The prism's exact cylinder ``c``, or a smaller one over any axis when ``c`` is a flat
-    disc (:func:`~bimclimb.kernels.cylinder.prism_or_smaller`, as the mesh path does: a
-    3.2 m Revit mullion drawn as its side outline pushed 3 cm was a disc of 1.6 m radius,
-    84x its hull)."""
-    return prism_or_smaller(hull.vertices, c)
 
 
 def _canonical_parts(P0: np.ndarray, P1: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -380,11 +375,16 @@ def analyse_shapes(shapes: list[Shape]) -> dict[str, "_Local | str"]:
     for shape in shapes:
         key = shape_key(shape)
         if key not in out:
-            try:
-                out[key] = _analyse(shape, profiles)
-            except (ValueError, np.linalg.LinAlgError) as exc:
-                out[key] = str(exc)
+            out[key] = _analysis(shape, profiles)
     return out
+
+
+def _analysis(shape: Shape, profiles: dict[str, list | None]) -> "_Local | str":
+    """:func:`_analyse`, or the reason it fails."""
+    try:
+        return _analyse(shape, profiles)
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        return str(exc)
 
 
 def extract_frames(
@@ -407,10 +407,7 @@ def extract_frames(
         if key not in cache:
             if progress is not None:
                 progress(done - 1)
-            try:
-                cache[key] = _analyse(shape, profiles)
-            except (ValueError, np.linalg.LinAlgError) as exc:
-                cache[key] = str(exc)
+            cache[key] = _analysis(shape, profiles)
         local = cache[key]
         if isinstance(local, str):
             issues.append(Issue(info.guid, info.ifc_class, f"{kind} skipped: {local}", "cylinder-failed"))

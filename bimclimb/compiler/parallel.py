@@ -138,14 +138,10 @@ def extract_frames(elements, kind: str, shapes: dict, progress: Callable[[int], 
     if jobs <= 1 or not can_fork():
         return serial(elements, kind, shapes, progress)
     firsts: dict[str, object] = {}
-    count: dict[str, int] = {}
     for info in elements:
         shape = shapes.get(info.guid)
-        if shape is None:
-            continue
-        key = shape_key(shape)
-        firsts.setdefault(key, shape)
-        count[key] = count.get(key, 0) + 1
+        if shape is not None:
+            firsts.setdefault(shape_key(shape), shape)
     groups: dict[str, list[int]] = {}
     cost: dict[str, float] = {}
     keys = list(firsts)

@@ -111,6 +111,11 @@ def _hull_2d(pts: np.ndarray) -> np.ndarray:
     return pts[hull.vertices]
 
 
+def _diametral(p, q) -> tuple[float, float, float]:
+    """The circle on the segment p-q as its diameter, ``(cx, cy, r)``."""
+    return 0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1]), 0.5 * math.hypot(p[0] - q[0], p[1] - q[1])
+
+
 def _circumcircle(a, b, c) -> tuple[float, float, float]:
     ax, ay = a
     bx, by = b
@@ -120,7 +125,7 @@ def _circumcircle(a, b, c) -> tuple[float, float, float]:
         # collinear: the circle on the two farthest points
         pairs = [(a, b), (a, c), (b, c)]
         p, q = max(pairs, key=lambda pq: math.hypot(pq[0][0] - pq[1][0], pq[0][1] - pq[1][1]))
-        return 0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1]), 0.5 * math.hypot(p[0] - q[0], p[1] - q[1])
+        return _diametral(p, q)
     a2, b2, c2 = ax * ax + ay * ay, bx * bx + by * by, cx * cx + cy * cy
     ux = (a2 * (by - cy) + b2 * (cy - ay) + c2 * (ay - by)) / d
     uy = (a2 * (cx - bx) + b2 * (ax - cx) + c2 * (bx - ax)) / d
@@ -169,17 +174,15 @@ class _Along:
             return None
         P = [tuple(uv[i].tolist()) for i in S]
         if len(P) == 3:
-            (ax, ay), (bx, by), (cx, cy) = P
             # the side opposite an obtuse (or right) corner: that diameter is the circle
             for (p, q), (ox, oy) in (((P[0], P[1]), P[2]), ((P[1], P[2]), P[0]), ((P[0], P[2]), P[1])):
                 if (p[0] - ox) * (q[0] - ox) + (p[1] - oy) * (q[1] - oy) <= 0:
-                    x, y, r = 0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1]), 0.5 * math.hypot(p[0] - q[0], p[1] - q[1])
+                    x, y, r = _diametral(p, q)
                     break
             else:
                 x, y, r = _circumcircle(P[0], P[1], P[2])
         else:
-            (ax, ay), (bx, by) = P[:2]
-            x, y, r = 0.5 * (ax + bx), 0.5 * (ay + by), 0.5 * math.hypot(ax - bx, ay - by)
+            x, y, r = _diametral(P[0], P[1])
         d = np.hypot(uv[:, 0] - x, uv[:, 1] - y)
         far = float(d.max())
         if far > r + 1e-12 * (1 + r):

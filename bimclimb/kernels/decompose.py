@@ -417,7 +417,8 @@ _SLACK = 1 + 1e-9  # a lower bound beyond a value by this much is beyond it, rou
 def _fewest_strips(Q: np.ndarray, budget: float):
     """``(union area, discs)`` of the fewest strips (:func:`_strips`, 1 to ``MAX_STRIPS``)
     whose union is within ``budget``; else ``(None, bounds)`` with each k's lower bound of
-    its union (``bounds[k - 1]``: ``(bound, discs or None)``) for :func:`_least_strips`.
+    its union (``bounds[k - 1]``: ``(bound, discs or None, exact)``, ``exact`` when the bound
+    is the union itself) for :func:`_least_strips`.
 
     Two lower bounds spare the exact unions (and the circles) of counts that cannot fit: each
     of the k disjoint strips is w = width / k wide and its disc, holding the section's part
@@ -428,17 +429,17 @@ def _fewest_strips(Q: np.ndarray, budget: float):
     for k in range(1, MAX_STRIPS + 1):
         least = math.pi * width * width / (4 * k)
         if least > budget * _SLACK:
-            bounds.append((least, None))
+            bounds.append((least, None, False))
             continue
         discs, bound = _strips(Q, k)
         bound = max(bound, least)
         if bound > budget * _SLACK:
-            bounds.append((bound, discs))
+            bounds.append((bound, discs, False))
             continue
         union = _union(discs, budget)
         if union <= budget:
             return union, discs
-        bounds.append((union, discs))  # exact: _union sums only below the budget
+        bounds.append((union, discs, True))  # exact: _union sums only below the budget
     return None, bounds
 
 
@@ -447,13 +448,13 @@ def _least_strips(Q: np.ndarray, bounds: list) -> tuple[float, list]:
     :func:`_fewest_strips`' bounds: counts in order of their bound, exact unions until the
     next bound is beyond the least union found."""
     best = None
-    for bound, k in sorted((b, k) for k, (b, _) in enumerate(bounds, start=1)):
+    for bound, k in sorted((b, k) for k, (b, _, _) in enumerate(bounds, start=1)):
         if best is not None and bound > best[0] * _SLACK:
             break
-        discs = bounds[k - 1][1]
+        _, discs, exact = bounds[k - 1]
         if discs is None:
             discs = _strips(Q, k)[0]
-        union = disc_union_area([c for c, _ in discs], [r for _, r in discs])
+        union = bound if exact else disc_union_area([c for c, _ in discs], [r for _, r in discs])
         if best is None or (union, k) < (best[0], best[2]):
             best = (union, discs, k)
     return best[0], best[1]
@@ -534,37 +535,32 @@ def cover_convex(points: np.ndarray, target: float = COMPONENT_TARGET, cache: di
     single = enveloping_cylinder(hull.vertices, refine=False)
     if single.volume <= target * hv:
         return [single]
-    best = [single]
-    best_ok: list[Cylinder] | None = None
     rel = hull.vertices - hull.vertices.mean(axis=0)
     _, _, vt = np.linalg.svd(rel, full_matrices=False)
     # first the cheap cover: discs over the hull's shadow along an axis, each spanning the
     # hull's whole extent along it (tight for a near-prism such as a notched beam)
+    fit = None  # (count, volume, cylinders)
     for axis in (vt[2], vt[0]):
         cyls = shadow_cover(hull.vertices, axis, target, cache)
-        if cyls is not None and _volume(cyls) <= target * hv and (
-                best_ok is None or (len(cyls), _volume(cyls)) < (len(best_ok), _volume(best_ok))):
-            best_ok = cyls
-    if best_ok is not None:
-        return best_ok
-    for axis in (vt[2],):  # across the flattest direction (a slab's normal)
-        size = float(np.ptp(rel @ plane_basis(axis).T, axis=0).max())
-
-        pw = _Piecewise(hull, axis)
-
-        def attempt(k: float, axis=axis, size=size, pw=pw):
-            cyls = hex_cover(pw, axis, size / (math.sqrt(3) * k), MESH_LIMIT)
-            return None if cyls is None else (_volume(cyls), cyls)
-
-        got = _search(attempt, target * hv, refine=False)
-        if got is None:
+        if cyls is None:
             continue
-        v, cyls = got
-        if v < _volume(best):
-            best = cyls
-        if v <= target * hv and (best_ok is None or (len(cyls), v) < (len(best_ok), _volume(best_ok))):
-            best_ok = cyls
-    return best_ok if best_ok is not None else best
+        v = _volume(cyls)
+        if v <= target * hv and (fit is None or (len(cyls), v) < fit[:2]):
+            fit = (len(cyls), v, cyls)
+    if fit is not None:
+        return fit[2]
+    # else a hexagonal tiling across the flattest direction (a slab's normal)
+    axis = vt[2]
+    size = float(np.ptp(rel @ plane_basis(axis).T, axis=0).max())
+    pw = _Piecewise(hull, axis)
+
+    def attempt(k: float):
+        cyls = hex_cover(pw, axis, size / (math.sqrt(3) * k), MESH_LIMIT)
+        return None if cyls is None else (_volume(cyls), cyls)
+
+    got = _search(attempt, target * hv, refine=False)
+    # within the target, or at least smaller than the one cylinder (which is not)
+    return got[1] if got is not None and got[0] < single.volume else [single]
 
 
 def shadow_cover(points: np.ndarray, axis: np.ndarray, target: float, cache: dict | None = None) -> list[Cylinder] | None:
@@ -673,10 +669,9 @@ def cover_slabs(vertices: np.ndarray, faces: np.ndarray, budget: float, limit: i
 def _piece_cylinder(points: np.ndarray) -> Cylinder:
     """The smallest of the cylinders along the principal axes of ``points`` (a slab's part:
     few points, many of them on its two planes; no hull taken, no refinement)."""
-    from .cylinder import _Along, _candidate_axes
+    from .cylinder import _candidate_axes, _smallest
 
-    along = _Along(points)
-    return min((along(a) for a in _candidate_axes(points, None)), key=lambda c: (c.volume, -c.length))
+    return _smallest(points, _candidate_axes(points, None), refine=False)
 
 
 def decompose(vertices: np.ndarray, faces: np.ndarray, hull_volume: float | None = None,
@@ -703,21 +698,25 @@ def decompose(vertices: np.ndarray, faces: np.ndarray, hull_volume: float | None
         except ValueError:
             hulls.append(0.0)
         waste.append(single.volume - hulls[-1] if hulls[-1] else 0.0)
+    volumes = [p[0].volume for p in parts]
     for i in sorted(range(len(comps)), key=lambda i: -waste[i]):
-        if sum(_volume(p) for p in parts) <= target * hull_volume:
+        if sum(volumes) <= target * hull_volume:
             break
         cover = cover_convex(comps[i], target, cache)
+        volume = _volume(cover)
         budget = target * hulls[i]
-        fits = _volume(cover) <= budget
+        fits = volume <= budget
         if hulls[i] > 0 and (not fits or len(cover) > SLAB_ABOVE):
             remap = np.full(vertices.shape[0], -1, dtype=np.int64)
             remap[index[i]] = np.arange(index[i].size)
             own = remap[np.asarray(faces, dtype=np.int64)]
             own = own[(own >= 0).all(axis=1)]
             slabs = cover_slabs(comps[i], own, budget, len(cover) - 1 if fits else MAX_CYLINDERS)
-            if slabs is not None and (_volume(slabs) <= budget or (not fits and _volume(slabs) < _volume(cover))):
-                cover = slabs
-        parts[i] = cover
+            if slabs is not None:
+                v = _volume(slabs)
+                if v <= budget or (not fits and v < volume):
+                    cover, volume = slabs, v
+        parts[i], volumes[i] = cover, volume
     return [c for p in parts for c in p]
 
 
