@@ -102,16 +102,12 @@ def convex_hull(points: np.ndarray) -> HullMesh:
 
 
 def _straightest_corner(hull: "HullMesh") -> int | None:
-    """The vertex a facet passes straightest through: within :data:`STRAIGHT` x the side
-    its two neighbours span of that side (the nearest, relatively), or None."""
+    """The vertex a facet passes straightest through (:data:`STRAIGHT`, the nearest
+    relatively to the side its neighbours span), or None."""
     V = hull.vertices
     best, at = STRAIGHT, None
     for g in hull.facets or ():
-        P, M, N = V[np.roll(g, 1, axis=1)], V[g], V[np.roll(g, -1, axis=1)]
-        side = N - P
-        length = np.linalg.norm(side, axis=2)
-        off = np.linalg.norm(np.cross(M - P, side), axis=2) / np.where(length > 0, length, 1.0)
-        rel = np.where(length > 0, off / np.where(length > 0, length, 1.0), 0.0)
+        rel = _side_offsets(V[np.roll(g, 1, axis=1)], V[g], V[np.roll(g, -1, axis=1)])
         k = np.unravel_index(int(np.argmin(rel)), rel.shape)
         if rel[k] <= best:
             best, at = float(rel[k]), int(g[k])
@@ -157,10 +153,25 @@ def _qhull(pts: np.ndarray) -> HullMesh:
     return HullMesh(V, faces, tuple(np.array(by_size[k]) for k in sorted(by_size)))
 
 
-#: a corner turning by less than this (radians) is a point on a straight side, dropped from
-#: a hull: the triangle fanned over it would have no area, and a normal made of rounding
-#: (a Tekla purlin's profile had one; its hull's plane then cut 17 m through the member)
+#: a hull's corner within this fraction of the side joining its two neighbours (of that
+#: side's length) from that side lies on it, or is a twin of one of them: it is dropped, as
+#: the triangle fanned over it would have no area and a normal made of rounding (a Tekla
+#: purlin's profile had one; its hull's plane then cut 17 m through the member).  One
+#: measure for a profile's 2D hull and a mesh's 3D one, so both paths drop alike.
 STRAIGHT = 1e-9
+
+
+def _side_offsets(prev: np.ndarray, at: np.ndarray, nxt: np.ndarray) -> np.ndarray:
+    """Each corner ``at``'s distance from the side ``prev``-``nxt`` joining its neighbours,
+    over that side's length squared (``(..., d)`` points, d = 2 or 3); 0 where the
+    neighbours meet."""
+    a, side = at - prev, nxt - prev
+    if a.shape[-1] == 2:
+        area2 = np.abs(a[..., 0] * side[..., 1] - a[..., 1] * side[..., 0])
+    else:
+        area2 = np.linalg.norm(np.cross(a, side), axis=-1)
+    length2 = np.einsum("...i,...i", side, side)
+    return np.where(length2 > 0, area2 / np.where(length2 > 0, length2, 1.0), 0.0)
 
 
 def _hull_2d_ccw(P: np.ndarray) -> np.ndarray:
@@ -169,9 +180,11 @@ def _hull_2d_ccw(P: np.ndarray) -> np.ndarray:
     e = P[np.r_[1:len(P), 0]] - P
     e1 = e[np.r_[1:len(e), 0]]
     cross = e[:, 0] * e1[:, 1] - e[:, 1] * e1[:, 0]
-    # convex and counter-clockwise: every turn left, and one turn in all (not a polygon
-    # winding twice, such as a prism's two caps projected onto each other)
-    if (cross > STRAIGHT * np.hypot(*e.T) * np.hypot(*e1.T)).all() and \
+    # convex and counter-clockwise: every turn left, off the side its neighbours span (the
+    # side is e + e1), and one turn in all (not a polygon winding twice, such as a prism's
+    # two caps projected onto each other)
+    side = e + e1
+    if (cross > STRAIGHT * np.einsum("ij,ij->i", side, side)).all() and \
             abs(np.arctan2(cross, (e * e1).sum(axis=1)).sum() - 2 * np.pi) < 1e-6:
         return P
     from scipy.spatial import ConvexHull  # deferred: a second of imports
@@ -180,16 +193,15 @@ def _hull_2d_ccw(P: np.ndarray) -> np.ndarray:
 
 
 def _drop_straight(P: np.ndarray) -> np.ndarray:
-    """The convex polygon ``P: (k, 2)`` without its corners that turn by less than
-    :data:`STRAIGHT` (each dropped corner lies on the side joining its neighbours)."""
+    """The convex polygon ``P: (k, 2)`` without its corners on the sides joining their
+    neighbours (:data:`STRAIGHT`): the straightest first, one at a time, as its neighbours'
+    change (of two twins one stays), as :func:`convex_hull` does in 3D."""
     while P.shape[0] > 3:
-        prev, nxt = np.roll(P, 1, axis=0), np.roll(P, -1, axis=0)
-        a, b = P - prev, nxt - P
-        cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-        straight = cross <= STRAIGHT * np.hypot(*a.T) * np.hypot(*b.T)
-        if not straight.any():
+        rel = _side_offsets(np.roll(P, 1, axis=0), P, np.roll(P, -1, axis=0))
+        i = int(np.argmin(rel))
+        if rel[i] > STRAIGHT:
             break
-        P = np.delete(P, int(np.argmax(straight)), axis=0)  # one at a time: its neighbours' turns change
+        P = np.delete(P, i, axis=0)
     return P
 
 
