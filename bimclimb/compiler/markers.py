@@ -17,20 +17,12 @@ import numpy as np
 
 from ..aruco import corners_in_marker_frame
 from ..errors import ModelError
-from ..kernels.polygon import plane_basis, point_in_ring_2d
+from ..kernels.polygon import mean_rows, plane_basis, point_in_ring_2d, row_norms
 from ..kernels.se3 import fit_rigid_batch
 from ..kernels.tolerances import TOL
 from .classify import Issue, MarkerSpec
 from .geometry import Shape
 from .walls import LargeFaceFinder, PanelFaces
-
-
-_sum0 = np.add.reduce  # what ndarray.sum / .mean reduce with (the same order, the same bits)
-
-
-def _mean_rows(a: np.ndarray) -> np.ndarray:
-    """``a.mean(axis=0)`` of a float array, bit for bit, without the call overhead."""
-    return _sum0(a, axis=0) / a.shape[0]
 
 
 @dataclass(frozen=True)
@@ -65,10 +57,10 @@ def _square_size(guid: str, quad: np.ndarray) -> float:
     # np.linalg.norm and .mean() spelt out: the same arithmetic (the same bits) without
     # their per-call overhead, which on 4 x 3 arrays is most of the cost
     edges = np.concatenate([quad[1:], quad[:1]]) - quad
-    sides = np.sqrt(_sum0(edges * edges, axis=1))
+    sides = row_norms(edges)
     d0, d1 = quad[2] - quad[0], quad[3] - quad[1]
     diag = math.sqrt(d0 @ d0), math.sqrt(d1 @ d1)
-    s = float(_sum0(sides) / sides.shape[0])
+    s = float(mean_rows(sides))
     if np.abs(sides - s).max() > TOL.marker_square or abs(diag[0] - diag[1]) > TOL.marker_square * 1.5:
         raise ModelError(
             f"marker {guid}: geometry is not a square (sides {', '.join(f'{x * 1000:.2f}' for x in sides)} mm)"
@@ -137,8 +129,8 @@ def extract_markers(
         if shape is None:
             continue
         (qa, na, oa), (qb, nb, ob) = _marker_quads(spec, shape, finder)
-        centre = _mean_rows(np.concatenate([qa, qb]))
-        means = {id(qa): _mean_rows(qa), id(qb): _mean_rows(qb)}
+        centre = mean_rows(np.concatenate([qa, qb]))
+        means = {id(qa): mean_rows(qa), id(qb): mean_rows(qb)}
         host = None
         for pi, fi, face in index.near(centre):
             facing = face.normal @ na
@@ -185,11 +177,11 @@ def _order_corners(quad: np.ndarray, normal: np.ndarray, x_axis: np.ndarray) -> 
     if x @ x < 1e-18:  # X along the normal: fall back to the first edge
         x = quad[1] - quad[0]
     edges = np.concatenate([quad[1:], quad[:1]]) - quad
-    dirs = edges / np.sqrt(_sum0(edges**2, axis=1))[:, None]
+    dirs = edges / row_norms(edges)[:, None]
     x = dirs[int(np.argmax(dirs @ x))]  # snap to the nearest edge direction
     (zx, zy, zz), (xx, xy, xz) = z.tolist(), x.tolist()  # (plain floats: the same products)
     y = np.array([zy * xz - zz * xy, zz * xx - zx * xz, zx * xy - zy * xx])
-    rel = quad - _mean_rows(quad)
+    rel = quad - mean_rows(quad)
     u, v = (rel @ x).tolist(), (rel @ y).tolist()
     # TL, TR, BR, BL: the corners farthest along (-x+y), (x+y), (x-y), (-x-y)
     return quad[[_argmax([b - a for a, b in zip(u, v)]), _argmax([a + b for a, b in zip(u, v)]),

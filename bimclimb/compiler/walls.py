@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..kernels.polygon import convex_parts, face_polygons, planar_faces, polygon_area
+from ..kernels.polygon import convex_parts, face_polygons, mean_rows, planar_faces, polygon_area, row_norms
 from ..kernels.tolerances import TOL
 from ..report import plural
 from .classify import ElementInfo, Issue
@@ -170,8 +170,8 @@ def _face_extent(face: _LocalFace) -> tuple[np.ndarray, float, int]:
     """(centroid of the outer vertices, their largest distance from it, number of holes)
     of a local face; a rigid placement keeps the last two."""
     allpts = np.concatenate([outer for outer, _ in face[2]])
-    c = np.add.reduce(allpts, axis=0) / allpts.shape[0]  # allpts.mean(axis=0), bit for bit
-    return c, float(np.sqrt(np.add.reduce((allpts - c) ** 2, axis=1).max())), sum(len(h) for _, h in face[2])
+    c = mean_rows(allpts)
+    return c, float(row_norms(allpts - c).max()), sum(len(h) for _, h in face[2])
 
 
 def _to_world(face: _LocalFace, matrix: np.ndarray, parts=(), extent=None) -> FaceCandidate:

@@ -373,20 +373,18 @@ def cylinder_hulls_batch(p0: np.ndarray, p1: np.ndarray, radius: np.ndarray, sid
     swap = (qb[:, 2] < qa[:, 2]) | ((qb[:, 2] == qa[:, 2]) & ((qb[:, 1] < qa[:, 1]) | (
         (qb[:, 1] == qa[:, 1]) & (qb[:, 0] < qa[:, 0]))))
     a[swap], b[swap] = b[swap], a[swap].copy()
+    from .polygon import cross_rows, row_norms
+
     d = b - a
-    # np.linalg.norm(., axis=1) and np.cross spelt out: the same arithmetic, less overhead
-    L = np.sqrt(np.add.reduce(d * d, axis=1))
+    L = row_norms(d)
     n = d / np.where(L > 0, L, 1.0)[:, None]
     n[L == 0] = (0.0, 0.0, 1.0)
     # plane_basis, vectorised
     u = np.where((np.abs(n[:, 0]) < 0.9)[:, None],
                  np.stack([np.zeros_like(L), -n[:, 2], n[:, 1]], axis=1),
                  np.stack([n[:, 2], np.zeros_like(L), -n[:, 0]], axis=1))
-    u /= np.sqrt(np.add.reduce(u * u, axis=1, keepdims=True))
-    v = np.empty_like(n)
-    v[:, 0] = n[:, 1] * u[:, 2] - n[:, 2] * u[:, 1]
-    v[:, 1] = n[:, 2] * u[:, 0] - n[:, 0] * u[:, 2]
-    v[:, 2] = n[:, 0] * u[:, 1] - n[:, 1] * u[:, 0]
+    u /= row_norms(u, keepdims=True)
+    v = cross_rows(n, u)
     P = _unit_polygon(sides)
     k = P.shape[0]
     local = np.zeros((len(L), 2 * k, 3))

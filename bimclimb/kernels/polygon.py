@@ -217,6 +217,17 @@ def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
+def row_norms(a: np.ndarray, keepdims: bool = False) -> np.ndarray:
+    """``np.linalg.norm(a, axis=1)`` of a float array ``(n, d)``, bit for bit, without its
+    per-call overhead (most of the cost on a few rows)."""
+    return np.sqrt(np.add.reduce(a * a, axis=1, keepdims=keepdims))
+
+
+def mean_rows(a: np.ndarray) -> np.ndarray:
+    """``a.mean(axis=0)`` of a float array, bit for bit, without the call overhead."""
+    return np.add.reduce(a, axis=0) / a.shape[0]
+
+
 def polygon_area(polygon: np.ndarray) -> float:
     """Area of a planar polygon ``(k, 3)``."""
     p = np.asarray(polygon, dtype=float)
@@ -231,8 +242,7 @@ def is_convex(polygon: np.ndarray, normal: np.ndarray, tol: float = TOL.collinea
     a = p - np.concatenate([p[-1:], p[:-1]])
     b = np.concatenate([p[1:], p[:1]]) - p
     turn = cross_rows(a, b) @ normal
-    # np.linalg.norm(., axis=1) spelt out (the same arithmetic, less overhead)
-    scale = np.sqrt(np.add.reduce(a * a, axis=1)) * np.sqrt(np.add.reduce(b * b, axis=1))
+    scale = row_norms(a) * row_norms(b)
     return bool((turn >= -tol * scale).all())
 
 
