@@ -24,7 +24,7 @@ below the read pass is marked so.
 Goals (each printed MET or MISSED; the exit status is 1 when one is missed):
 - samples: warm faster than the paper on every row, >= 20x on rows 6-11 (where they were);
 - exporter: warm >= 2x faster than the paper on every row, >= 30x on rows 6-11;
-- cold compile of a small model (row 1) under 1 s.
+- cold compile of every row (each a small model: at most 1,700 elements) under 1 s.
 
     python bench/compile.py [--repeat 7] [--cold 3] [--sets samples,exporter]
 """
@@ -156,6 +156,7 @@ def main() -> int:
             print(f"\n[{kind}] goals: >= {every:g}x the paper on every row, >= {high:g}x on rows 6-11")
             print(f"{'row':>3} {'frames':>6} {'mark':>4} {'glass':>5} {'hits':>5} {'prof':>5} | {'paper ms':>8} {'warm ms':>8} "
                   f"{'ratio':>7} {'goal':>6} | {'read ms':>8} {'/read':>6} | {'kernel ms':>9} {'ratio':>6} | {'cold ms':>8} | counts")
+            colds: list[float] = []
             for row in rows:
                 frames, markers, glass, paper_ms = PAPER[row]
                 path = model_path(kind, row, tmp)
@@ -183,12 +184,12 @@ def main() -> int:
                       f"{ratio:>6.1f}x {'MET' if ok else 'MISSED':>6} | {read_ms:>8.2f} {ours / read_ms:>5.1f}x | "
                       f"{kern:>9.2f} {paper_ms / kern:>5.1f}x | {cold_ms:>8.1f} | {'ok' if counts_ok else 'WRONG'}"
                       + ("  (goal below the read pass)" if floor else ""))
-                if row == 1 and kind == "samples":
-                    cold_ok = cold_ms / 1000.0 < COLD_GOAL_S
-                    print(f"    cold compile of a small model (row 1): {cold_ms / 1000:.2f} s, goal < {COLD_GOAL_S:g} s: "
-                          f"{'MET' if cold_ok else 'MISSED'}")
-                    if not cold_ok:
-                        misses.append(f"cold row 1: {cold_ms / 1000:.2f} s")
+                if cold_ms / 1000.0 >= COLD_GOAL_S:
+                    misses.append(f"{kind} row {row}: cold {cold_ms / 1000:.2f} s >= {COLD_GOAL_S:g} s")
+                colds.append(cold_ms)
+            worst = max(colds)
+            print(f"cold compile of every row (each a small model): worst {worst / 1000:.2f} s, goal < {COLD_GOAL_S:g} s: "
+                  f"{'MET' if worst / 1000.0 < COLD_GOAL_S else 'MISSED'}")
     print("\nall goals MET" if not misses else "\nMISSED: " + "; ".join(misses))
     return 1 if misses else 0
 

@@ -16,7 +16,7 @@ run, alternating, the same number of repeats each (best kept):
 
 Goals (MET / MISSED; exit status 1 on a miss), on the exporter form: <= 60 us an element
 at every size, flat (the largest size's time per element <= 1.25x the smallest's).
-Printed too: compile / read pass and compile / kernel pass, the per-shape cache hit rate
+A goal below the read pass is marked so.  Printed too: compile / read pass and compile / kernel pass, the per-shape cache hit rate
 (``hits``) and the profile cache's (``prof``: profile entities whose numbers an earlier one had).
 
     python bench/facade.py [--sizes 500,2000,5000,20000] [--repeat 3] [--sets exporter,samples]
@@ -154,12 +154,16 @@ def main() -> int:
                 us = comp / n * 1e6
                 per_element.append(us)
                 ok = us <= GOAL_US
+                # a goal below the read pass cannot be met through ifcopenshell's Python access
+                floor = kind == "exporter" and GOAL_US * n * 1e-6 < read
                 if kind == "exporter" and not ok:
-                    misses.append(f"{kind} {n}: {us:.0f} us/element")
+                    misses.append(f"{kind} {n}: {us:.0f} us/element" + (
+                        f" (goal {GOAL_US:g} < read pass {read / n * 1e6:.0f} us/element)" if floor else ""))
                 goal = ("MET" if ok else "MISSED") if kind == "exporter" else "-"
                 print(f"{n:>8} {hit_rate(path):>5.0%} {profile_hit_rate(path):>5.0%} | {read:>7.3f} {bare:>8.3f} {comp:>9.3f} | {comp / read:>5.1f}x "
                       f"{comp / bare:>6.2f}x | {us:>10.1f} {goal:>6} | "
-                      f"{len(m.walls)} walls, {len(m.markers)} markers, {len(m.frames)} frames")
+                      f"{len(m.walls)} walls, {len(m.markers)} markers, {len(m.frames)} frames"
+                      + ("  (goal below the read pass)" if floor else ""))
             if len(per_element) > 1:
                 flat = per_element[-1] / per_element[0]
                 ok = flat <= FLAT

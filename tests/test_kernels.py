@@ -228,3 +228,31 @@ def test_fit_rigid_batch_equals_single_fits():
     for i in range(6):
         Ti, ri = fit_rigid(src[i], tgt[i])
         assert np.abs(T[i] - Ti).max() < 1e-12 and abs(rms[i] - ri) < 1e-12
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_convex_hull_2d_is_qhulls_hull_counter_clockwise_from_its_lowest_corner(seed):
+    """GEOS's hull (shapely) against scipy's qhull: the same corners, counter-clockwise,
+    starting at the lowest (then leftmost) one; profiles with collinear and repeated points."""
+    from scipy.spatial import ConvexHull
+
+    from bimclimb.kernels.polygon import convex_hull_2d
+
+    rng = np.random.default_rng(seed)
+    P = rng.normal(size=(int(rng.integers(3, 60)), 2)) * rng.uniform(1e-3, 1e3)
+    if seed % 3 == 0:  # a rectangle with points on its sides and repeated corners
+        P = np.array([[0, 0], [2, 0], [1, 0], [2, 1], [2, 0.5], [0, 1], [0, 0], [1, 1]], dtype=float) * (seed + 1)
+    H = convex_hull_2d(P)
+    Q = P[ConvexHull(P).vertices]
+    assert sorted(map(tuple, H)) == sorted(map(tuple, Q))
+    x, y = H[:, 0], H[:, 1]
+    assert float(x @ np.roll(y, -1) - y @ np.roll(x, -1)) > 0
+    assert tuple(H[0]) == min(map(tuple, H), key=lambda p: (p[1], p[0]))
+
+
+def test_convex_hull_2d_of_points_spanning_no_area_is_a_value_error():
+    from bimclimb.kernels.polygon import convex_hull_2d
+
+    for P in (np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]]), np.zeros((4, 2)), np.array([[1.0, 2.0]])):
+        with pytest.raises(ValueError):
+            convex_hull_2d(P)

@@ -107,3 +107,51 @@ def test_far_from_never_skips_a_host(seed):
                 inside += 1
                 assert not _far_from(face, p, TOL.marker_margin)
     assert inside > 500
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_face_index_scan_finds_what_the_tree_finds(seed):
+    """The numpy scan of a small model's faces and the cKDTree of a large one's return the
+    same faces, in the same order: those within the largest face's reach (brute force)."""
+    from types import SimpleNamespace
+
+    from bimclimb.compiler.markers import _FaceIndex
+
+    rng = np.random.default_rng(seed)
+    panels = [SimpleNamespace(faces=[SimpleNamespace(centroid=rng.uniform(-8, 8, 3), radius=float(rng.uniform(0.2, 1.5)))
+                                     for _ in range(int(rng.integers(1, 7)))]) for _ in range(300)]
+    scan = _FaceIndex(panels)
+    saved = _FaceIndex.SCAN
+    _FaceIndex.SCAN = 0
+    try:
+        tree = _FaceIndex(panels)
+    finally:
+        _FaceIndex.SCAN = saved
+    assert scan.tree is None and tree.tree is not None
+    C = np.array([f.centroid for p in panels for f in p.faces])
+    found = 0
+    for _ in range(200):
+        q = rng.uniform(-8, 8, 3)
+        a, b = scan.near(q), tree.near(q)
+        assert [(pi, fi) for pi, fi, _ in a] == [(pi, fi) for pi, fi, _ in b]
+        truth = np.flatnonzero(np.linalg.norm(C - q, axis=1) <= scan.radius)
+        assert len(a) == truth.size
+        found += len(a)
+    assert found > 100
+
+
+def test_cold_compile_of_a_small_model_with_markers_leaves_scipy_spatial_unloaded(tmp_path):
+    """A cold ``bimclimb compile`` of a model of prisms, glass and markers needs no qhull
+    and no k-d tree: scipy.spatial's import alone is a quarter of its one-second budget."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    sample = Path(__file__).resolve().parents[1] / "samples" / "table1_10.ifc"
+    code = ("import sys; from bimclimb.cli import main\n"
+            f"sys.argv = ['bimclimb', 'compile', {str(sample)!r}, '-o', {str(tmp_path / 'm.json')!r}, '-q']\n"
+            "try:\n    main()\nexcept SystemExit as e:\n    assert not e.code, e.code\n"
+            "print(sorted(m for m in sys.modules if m.startswith('scipy.spatial')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]", out.stdout
+    assert (tmp_path / "m.json").stat().st_size > 1000

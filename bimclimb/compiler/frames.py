@@ -22,7 +22,7 @@ import numpy as np
 
 from ..kernels.cylinder import Cylinder, cylinder_along, enveloping_cylinder, min_enclosing_circle, prism_or_smaller
 from ..kernels.decompose import COMPONENT_TARGET, PROFILE_TARGET, shadow_cover, cover_profile, decompose, disc_union_area, union_volume
-from ..kernels.polygon import plane_basis
+from ..kernels.polygon import convex_hull_2d, plane_basis
 from ..kernels.hull import (
     HullMesh,
     canonical_batch,
@@ -143,10 +143,7 @@ def _section_cover(points: np.ndarray, c: Cylinder, profiles: dict, key: str | N
 
 
 def _section(points: np.ndarray, basis: np.ndarray) -> np.ndarray:
-    from scipy.spatial import ConvexHull
-
-    uv = points @ basis.T
-    return uv[ConvexHull(uv).vertices]
+    return convex_hull_2d(points @ basis.T)
 
 
 def _area(P: np.ndarray) -> float:

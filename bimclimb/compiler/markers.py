@@ -69,21 +69,33 @@ def _square_size(guid: str, quad: np.ndarray) -> float:
 
 
 class _FaceIndex:
-    """Lookup of panel faces near a point (cKDTree over face centroids)."""
+    """Lookup of panel faces near a point: those whose centroid lies within the largest
+    face's reach of it, in index order.  Up to :attr:`SCAN` faces, one numpy pass over their
+    centroids a query; above, a cKDTree (importing scipy.spatial costs a quarter of a second
+    of a cold ``bimclimb compile``, more than the scans of a small model's markers)."""
+
+    SCAN = 4096
 
     def __init__(self, panels: list[PanelFaces]):
-        from scipy.spatial import cKDTree
-
         self.entries = [(pi, fi, f) for pi, p in enumerate(panels) for fi, f in enumerate(p.faces)]
+        self.tree = None
         if self.entries:
-            cents = np.array([f.centroid for _, _, f in self.entries])
-            self.radius = max(f.radius for _, _, f in self.entries)
-            self.tree = cKDTree(cents)
+            self.centroids = np.array([f.centroid for _, _, f in self.entries], dtype=float)
+            self.radius = max(f.radius for _, _, f in self.entries) + 0.01
+            if len(self.entries) > self.SCAN:
+                from scipy.spatial import cKDTree
+
+                self.tree = cKDTree(self.centroids)
 
     def near(self, point: np.ndarray):
         if not self.entries:
             return []
-        return [self.entries[i] for i in sorted(self.tree.query_ball_point(point, self.radius + 0.01))]
+        if self.tree is not None:
+            found = sorted(self.tree.query_ball_point(point, self.radius))
+        else:
+            d = self.centroids - point
+            found = np.flatnonzero(np.einsum("ij,ij->i", d, d) <= self.radius * self.radius).tolist()
+        return [self.entries[i] for i in found]
 
 
 def _far_from(face, point: np.ndarray, margin: float) -> bool:

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .polygon import plane_basis
+from .polygon import convex_hull_2d, plane_basis
 from .tolerances import TOL
 
 
@@ -103,12 +103,10 @@ def _scrambled(n: int) -> np.ndarray:
 def _hull_2d(pts: np.ndarray) -> np.ndarray:
     if pts.shape[0] <= 24:  # Welzl on a few points beats building a hull
         return pts
-    from scipy.spatial import ConvexHull, QhullError  # deferred: a second of imports
     try:
-        hull = ConvexHull(pts)
-    except (QhullError, ValueError):
+        return convex_hull_2d(pts)
+    except ValueError:
         return pts  # collinear or degenerate: Welzl copes with all points
-    return pts[hull.vertices]
 
 
 def _diametral(p, q) -> tuple[float, float, float]:
@@ -286,7 +284,9 @@ def prism_or_smaller(points: np.ndarray, exact: Cylinder, refine: bool = True) -
     Q = Q[np.lexsort((r[:, 2], r[:, 1], r[:, 0]))]
     c = _smallest(Q, list(np.eye(3)), refine)
     other = Cylinder(o + c.p0 @ vt, o + c.p1 @ vt, c.radius)
-    return other if other.volume < exact.volume else exact
+    # smaller by more than rounding: a searched cylinder that merely ties with the exact one
+    # (a round disc, whatever the search's order of points) leaves the prism exact
+    return other if other.volume < exact.volume * (1 - 1e-9) else exact
 
 
 def _smallest(pts: np.ndarray, cands: list[np.ndarray], refine: bool) -> Cylinder:

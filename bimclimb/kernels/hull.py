@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .polygon import convex_hull_2d
+
 #: sides of the polygon circumscribing a circle profile (area 1.3 % above the circle's)
 CIRCLE_SIDES = 16
 
@@ -187,9 +189,7 @@ def _hull_2d_ccw(P: np.ndarray) -> np.ndarray:
     if (cross > STRAIGHT * np.einsum("ij,ij->i", side, side)).all() and \
             abs(np.arctan2(cross, (e * e1).sum(axis=1)).sum() - 2 * np.pi) < 1e-6:
         return P
-    from scipy.spatial import ConvexHull  # deferred: a second of imports
-    h = ConvexHull(P)
-    return _drop_straight(P[h.vertices])  # qhull gives 2D hull vertices counter-clockwise
+    return _drop_straight(convex_hull_2d(P))
 
 
 def _drop_straight(P: np.ndarray) -> np.ndarray:

@@ -399,3 +399,20 @@ def _point_in_small_ring(x: float, y: float, ring: list, margin: float) -> bool:
         if d2 < best or d2 != d2:
             best = d2
     return bool(best <= margin * margin)
+
+
+def convex_hull_2d(P: np.ndarray) -> np.ndarray:
+    """The convex hull of ``P: (k, 2)`` counter-clockwise from its lowest corner (the
+    leftmost of the lowest), by GEOS (shapely: already loaded, where scipy's qhull would add
+    a quarter of a second to a cold ``bimclimb compile``); ValueError when the points span
+    no area."""
+    hull = shapely.convex_hull(shapely.multipoints(P))
+    if not isinstance(hull, shapely.Polygon) or hull.area <= 0:
+        raise ValueError("no convex hull: the points span no area")
+    ring = np.asarray(hull.exterior.coords, dtype=float)[:-1]
+    x, y = ring[:, 0], ring[:, 1]
+    if float(x @ np.roll(y, -1) - y @ np.roll(x, -1)) < 0:
+        ring = ring[::-1]
+    start = int(np.lexsort((ring[:, 0], ring[:, 1]))[0])
+    return np.roll(ring, -start, axis=0)
+
