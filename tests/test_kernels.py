@@ -253,6 +253,8 @@ def test_convex_hull_2d_is_qhulls_hull_counter_clockwise_from_its_lowest_corner(
 def test_convex_hull_2d_of_points_spanning_no_area_is_a_value_error():
     from bimclimb.kernels.polygon import convex_hull_2d
 
-    for P in (np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]]), np.zeros((4, 2)), np.array([[1.0, 2.0]])):
+    for P in (np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]]), np.zeros((4, 2)), np.array([[1.0, 2.0]]),
+              np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [np.nan, 0.5]]),
+              np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [np.inf, 0.5]])):
         with pytest.raises(ValueError):
             convex_hull_2d(P)

@@ -405,7 +405,10 @@ def convex_hull_2d(P: np.ndarray) -> np.ndarray:
     """The convex hull of ``P: (k, 2)`` counter-clockwise from its lowest corner (the
     leftmost of the lowest), by GEOS (shapely: already loaded, where scipy's qhull would add
     a quarter of a second to a cold ``bimclimb compile``); ValueError when the points span
-    no area."""
+    no area or hold a non-finite number (as scipy's ConvexHull)."""
+    P = np.asarray(P, dtype=float)
+    if not np.isfinite(P).all():
+        raise ValueError("no convex hull: a point is not finite")
     hull = shapely.convex_hull(shapely.multipoints(P))
     if not isinstance(hull, shapely.Polygon) or hull.area <= 0:
         raise ValueError("no convex hull: the points span no area")
