@@ -89,9 +89,12 @@ def main() -> None:
               help="write counts, warnings and stage times as JSON")
 @click.option("--jobs", type=click.IntRange(min=1), default=None, metavar="N",
               help="worker processes for the per-element stages (default: the cores available); same map")
+@click.option("--kernel-timeout", type=click.FloatRange(min=0), default=60.0, show_default=True, metavar="SECONDS",
+              help="seconds the geometry kernel may spend on one element before it is skipped with a warning "
+                   "(0: no limit)")
 @click.option("-q", "--quiet", is_flag=True, help="no summary on stderr")
 def compile_cmd(model, output, rules_path, panels_under, wall_sel, frame_sel, env_sel, ignore_sel,
-                mcap_path, allow_empty, report_path, jobs, quiet):
+                mcap_path, allow_empty, report_path, jobs, kernel_timeout, quiet):
     """Compile an IFC MODEL into a climbing map (walls, markers, frames)."""
     from .compiler.pipeline import compile_model
     from .io import write_atomic, write_map
@@ -119,7 +122,8 @@ def compile_cmd(model, output, rules_path, panels_under, wall_sel, frame_sel, en
 
     progress = StageProgress(sys.stderr) if not quiet and sys.stderr.isatty() else None
     try:
-        result = compile_model(model, rules, allow_empty=allow_empty, progress=progress, start_time=t0, jobs=jobs)
+        result = compile_model(model, rules, allow_empty=allow_empty, progress=progress, start_time=t0, jobs=jobs,
+                               kernel_timeout=kernel_timeout or None)
     finally:
         if progress is not None:
             progress.close()

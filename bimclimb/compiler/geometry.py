@@ -30,6 +30,10 @@ from .classify import ElementInfo, Issue
 from .extrusions import PlacementResolver, Prism, read_prisms
 
 KERNEL = "hybrid-cgal-simple-opencascade"
+#: the kernel an element is tried again with after ``KERNEL`` stalled or crashed on it
+FALLBACK_KERNEL = "opencascade"
+#: seconds the kernel may spend on one element (``bimclimb compile --kernel-timeout``)
+KERNEL_TIMEOUT = 60.0
 
 
 @dataclass(frozen=True)
@@ -84,6 +88,7 @@ def element_shapes(
     fast_path: bool = True,
     enclosing: frozenset[str] | set[str] = frozenset(),
     jobs: int = 1,
+    timeout: float | None = KERNEL_TIMEOUT,
 ) -> tuple[dict[str, Shape], list[Issue]]:
     """Shapes of ``elements`` keyed by GlobalId, and an issue for each one that has none.
 
@@ -91,7 +96,8 @@ def element_shapes(
     are also read as prisms when any profile is extruded, and when their body is a boolean
     DIFFERENCE get their first operand's shape, with an ``envelope-conservative`` issue
     (:mod:`.solids`): no boolean is evaluated.  ``jobs``: worker processes for the
-    kernel (:mod:`.parallel`; the same shapes as one job)."""
+    kernel (:mod:`.parallel`; the same shapes as one job); ``timeout``: seconds the kernel
+    may spend on one element (:mod:`.watch`)."""
     # the fast path stays in-process whatever ``jobs`` says: sending 12,000 prisms back
     # from two workers cost more than reading them (4.2-4.8 s against 2.1-2.6 s measured)
     shapes: dict[str, Shape] = dict(read_prisms(model_file, elements, unit_scale)) if fast_path else {}
@@ -108,7 +114,7 @@ def element_shapes(
     rest = [e for e in elements if e.guid not in shapes]
     offset = len(shapes)
     meshes, mesh_issues = mesh_elements(
-        model_file, rest, unit_scale, None if progress is None else (lambda n: progress(offset + n)), jobs
+        model_file, rest, unit_scale, None if progress is None else (lambda n: progress(offset + n)), jobs, timeout
     )
     issues += mesh_issues
     shapes.update(meshes)
@@ -173,9 +179,11 @@ def mesh_elements(
     unit_scale: float = 1.0,
     progress: Callable[[int], None] | None = None,
     jobs: int = 1,
+    timeout: float | None = KERNEL_TIMEOUT,
 ) -> tuple[dict[str, Mesh], list[Issue]]:
-    """Kernel meshes of ``elements`` keyed by GlobalId (in the order of ``elements``), and an
-    issue for each that has none; ``jobs`` worker processes (:mod:`.parallel`)."""
+    """Kernel meshes of ``elements`` keyed by GlobalId (in the kernel's order), and an issue
+    for each that has none; ``jobs`` worker processes (:mod:`.parallel`); ``timeout``: the
+    seconds the kernel may spend on one element (:mod:`.watch`; None: unwatched)."""
     meshes: dict[str, Mesh] = {}
     issues: list[Issue] = []
     if not elements:
@@ -189,50 +197,48 @@ def mesh_elements(
         else:
             issues.append(Issue(e.guid, e.ifc_class, f"geometry failed: invalid IFC ({why})", "geometry-failed"))
     if len(kept) < len(elements):
-        found, more = mesh_elements(model_file, kept, unit_scale, progress, jobs)
+        found, more = mesh_elements(model_file, kept, unit_scale, progress, jobs, timeout)
         return found, issues + more
     products = [model_file.by_id(e.step_id) for e in elements]
     by_guid = {p.GlobalId: p for p in products}
     placements = PlacementResolver(unit_scale)
     cache: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-    log_before = ifcopenshell.get_log() if hasattr(ifcopenshell, "get_log") else ""
     if jobs > 1:
         from .parallel import mesh_elements as mesh_parallel
 
-        return mesh_parallel(model_file, elements, unit_scale, progress, jobs)
+        return mesh_parallel(model_file, elements, unit_scale, progress, jobs, timeout)
     # one kernel thread: ifcopenshell 0.9's multi-threaded iterator spends twice the CPU
     # on the Tekla mini project (2 threads: 14 s of CPU, 15-20 s wall, against 6.5 s for
-    # one), so --jobs runs processes over chunks of elements instead
-    it = ifcopenshell.geom.iterator(settings(), model_file, 1, include=products, geometry_library=KERNEL)
+    # one), so --jobs runs processes over chunks of elements instead; the kernel runs in a
+    # child the compiler watches (:mod:`.watch`: no element stalls the compile)
+    from .watch import watched
+
+    def work(chunk, fallback: bool):
+        return _kernel_shapes(model_file, chunk, FALLBACK_KERNEL if fallback else KERNEL)
+
+    log_of = ifcopenshell.get_log if hasattr(ifcopenshell, "get_log") else None
+    records, log, given_up = watched(work, products, lambda p: p.GlobalId, timeout, log_of)
     done = 0
-    if it.initialize():
-        while True:
-            shape = it.get()
-            geom = shape.geometry
-            key = str(geom.id)
-            if key not in cache:
-                v = np.frombuffer(geom.verts_buffer, dtype=np.float64).reshape(-1, 3).copy()
-                fc = np.frombuffer(geom.faces_buffer, dtype=np.int32).reshape(-1, 3).astype(np.int64)
-                cache[key] = (v, fc, mesh_key(v, fc))
-            v, fc, content = cache[key]
-            m = np.array(shape.transformation.matrix, dtype=np.float64).reshape(4, 4).T
-            if v.shape[0] and fc.shape[0] and _has_area(v, fc):
-                try:
-                    placement = placements(by_guid[shape.guid].ObjectPlacement)
-                except Exception:
-                    placement = m
-                meshes[shape.guid] = Mesh(content, v, fc, m, placement)
-            done += 1
-            if progress is not None:
-                progress(done)
-            if not it.next():
-                break
-    log = ifcopenshell.get_log() if hasattr(ifcopenshell, "get_log") else ""
-    if log.startswith(log_before):
-        log = log[len(log_before):]
+    for guid, (key, v, fc, m) in records:
+        if v is not None and key not in cache:
+            cache[key] = (v, fc, mesh_key(v, fc))
+        v, fc, content = cache[key]
+        if v.shape[0] and fc.shape[0] and _has_area(v, fc):
+            try:
+                placement = placements(by_guid[guid].ObjectPlacement)
+            except Exception:
+                placement = m
+            meshes[guid] = Mesh(content, v, fc, m, placement)
+        done += 1
+        if progress is not None:
+            progress(done)
     for e in elements:
         if e.guid not in meshes:
-            reason = _log_reason(log, e) or "the geometry kernel produced no solid (empty or degenerate shape)"
+            reason = _log_reason(log, e, _body_ids(model_file.by_id(e.step_id))) \
+                or "the geometry kernel produced no solid (empty or degenerate shape)"
+            if e.guid in given_up:  # the first kernel stalled or crashed on it
+                first, then = given_up[e.guid]
+                reason = f"{first}; {FALLBACK_KERNEL} then: {then or reason}"
             issues.append(Issue(e.guid, e.ifc_class, f"geometry failed: {reason}", "geometry-failed"))
     return meshes, issues
 
@@ -275,6 +281,30 @@ class _TypeGuard:
         return None
 
 
+def _kernel_shapes(model_file: ifcopenshell.file, products: Sequence, library: str):
+    """``(GlobalId, (geometry key, vertices, faces, T_world_solid))`` of each shape the kernel
+    ``library`` makes of ``products``, in its order; vertices and faces None for a key it gave
+    before (a shared representation)."""
+    it = ifcopenshell.geom.iterator(settings(), model_file, 1, include=list(products), geometry_library=library)
+    seen: set[str] = set()
+    if not it.initialize():
+        return
+    while True:
+        shape = it.get()
+        geom = shape.geometry
+        key = str(geom.id)
+        m = np.array(shape.transformation.matrix, dtype=np.float64).reshape(4, 4).T
+        if key in seen:
+            yield shape.guid, (key, None, None, m)
+        else:
+            seen.add(key)
+            v = np.frombuffer(geom.verts_buffer, dtype=np.float64).reshape(-1, 3).copy()
+            fc = np.frombuffer(geom.faces_buffer, dtype=np.int32).reshape(-1, 3).astype(np.int64)
+            yield shape.guid, (key, v, fc, m)
+        if not it.next():
+            break
+
+
 def _has_area(v: np.ndarray, fc: np.ndarray) -> bool:
     """False for a mesh whose triangles are all degenerate (a kernel's answer to a profile
     it cannot sweep)."""
@@ -283,14 +313,45 @@ def _has_area(v: np.ndarray, fc: np.ndarray) -> bool:
     return bool((np.einsum("ij,ij->i", cross, cross) > 1e-24).any())
 
 
-def _log_reason(log: str, e: ElementInfo) -> str | None:
+#: the kernel's log levels, the most severe first (notices are progress, never a reason)
+_LEVELS = ("error", "warning")
+_ENTRY = re.compile(r"\[(\w+)\]\s*\[(\w+)\]\s*\[[^\]]*\]\s*(?:\{[^}]*\}\s*)?(.*)")
+
+
+def _log_reason(log: str, e: ElementInfo, ids: set[int] | frozenset[int] = frozenset()) -> str | None:
+    """Why the kernel made nothing of ``e``, from its ``log``: the first entry of the most
+    severe level that names the element (its GlobalId or ``#step id``) or one of ``ids`` (its
+    representations' entities: the kernel names the item it failed on, such as an
+    ``IfcRightCircularCone``, on the line after "Failed to convert:"), as "message (CODE)"."""
+    entries: list[list[str]] = []
     for line in log.splitlines():
-        if e.guid in line or re.search(rf"#{e.step_id}\b", line):
-            # "[error] [GEO069] [2026-12-12 11:02:13] {guid} message" -> "message (GEO069)"
-            m = re.match(r"\s*\[(\w+)\]\s*\[(\w+)\]\s*\[[^\]]*\]\s*(\{[^}]*\})?\s*(.*)", line)
-            text = f"{m.group(4)} ({m.group(2)})" if m else line.strip()
-            return text[:200]
+        if line.startswith("[") or not entries:
+            entries.append([line])
+        else:
+            entries[-1].append(line)  # a continuation: the entity the entry is about
+    own = re.compile(rf"#{e.step_id}\b")
+    named = re.compile(r"#(\d+)\s*=")
+    for level in _LEVELS:
+        for lines in entries:
+            text = " ".join(x.strip() for x in lines)
+            m = _ENTRY.match(text)
+            if m is None or m.group(1) != level:
+                continue
+            if e.guid in text or own.search(text) or any(int(i) in ids for i in named.findall(text)):
+                return f"{m.group(3).strip()} ({m.group(2)})"[:200]
     return None
+
+
+def _body_ids(product) -> set[int]:
+    """Step ids of the entities under ``product``'s representations (what the kernel names
+    when it fails on one of them); empty when they cannot be walked."""
+    try:
+        shape = product.Representation
+        if shape is None:
+            return set()
+        return {x.id() for x in product.file.traverse(shape, max_levels=12)}
+    except Exception:  # noqa: BLE001 - a damaged body: the GlobalId alone names it
+        return set()
 
 
 def placement_origins(model_file: ifcopenshell.file, step_ids: Sequence[int], unit_scale: float) -> np.ndarray:

@@ -167,19 +167,19 @@ def extract_frames(elements, kind: str, shapes: dict, progress: Callable[[int], 
 
 
 def mesh_elements(model_file, elements, unit_scale: float, progress: Callable[[int], None] | None = None,
-                  jobs: int = 1) -> tuple[dict, list]:
+                  jobs: int = 1, timeout: float | None = 60.0) -> tuple[dict, list]:
     """:func:`bimclimb.compiler.geometry.mesh_elements` over ``jobs`` workers, each with its
     own kernel iterator over a chunk of the elements; elements whose bodies map one
     representation (Revit families) in one chunk, so it is meshed once; meshes and issues
-    in input order."""
+    in input order; each worker watches its kernel (``timeout``: :mod:`.watch`)."""
     from .geometry import mesh_elements as serial
 
     if jobs <= 1 or len(elements) < MIN_MESHES or not can_fork():
-        return serial(model_file, elements, unit_scale, progress, 1)
+        return serial(model_file, elements, unit_scale, progress, 1, timeout)
     groups: dict[object, list[int]] = {}
     for i, e in enumerate(elements):
         groups.setdefault(_shared_body(model_file.by_id(e.step_id)), []).append(i)
-    results = run_groups(lambda chunk: serial(model_file, chunk, unit_scale, None, 1), elements,
+    results = run_groups(lambda chunk: serial(model_file, chunk, unit_scale, None, 1, timeout), elements,
                          list(groups.values()), [1.0] * len(groups), jobs, progress)
     found = {g: m for r in results for g, m in r[0].items()}
     index = {e.guid: i for i, e in enumerate(elements)}

@@ -19,7 +19,7 @@ from ..rules import Rules
 from .assemble import assemble
 from .classify import Issue, classify
 from .parallel import extract_frames
-from .geometry import element_shapes, placement_origins
+from .geometry import KERNEL_TIMEOUT, element_shapes, placement_origins
 from .load import load_model
 from .markers import extract_markers
 from .walls import LargeFaceFinder, choose_walls, extract_panel_faces
@@ -51,6 +51,7 @@ def compile_model(
     fast_path: bool = True,
     output: str | Path | None = None,
     jobs: int | None = 1,
+    kernel_timeout: float | None = KERNEL_TIMEOUT,
 ) -> CompileResult:
     """Compile the IFC file at ``path`` into a climbing map; with ``output``, also write the
     map there (atomically, as ``bimclimb compile -o`` does).
@@ -65,12 +66,15 @@ def compile_model(
     ``jobs``: worker processes (and kernel threads) for the per-element stages; None or 0:
     every available core.  Any number gives the same map, byte for byte
     (:mod:`.parallel`); models of a few hundred elements stay in-process.
+
+    ``kernel_timeout``: the seconds the geometry kernel may spend on one element before it
+    is skipped with a warning (it runs in a watched child, :mod:`.watch`); None: unwatched.
     """
     from .parallel import resolve_jobs
 
     with _gc_paused():
         result = _compile(path, rules or Rules(), allow_empty, progress, start_time, fast_path,
-                          resolve_jobs(jobs))
+                          resolve_jobs(jobs), kernel_timeout)
     if output is not None:
         from ..io import write_map
 
@@ -97,7 +101,7 @@ def _gc_paused():
 
 
 def _compile(path, rules: Rules, allow_empty: bool, progress, start_time, fast_path: bool,
-             jobs: int = 1) -> CompileResult:
+             jobs: int = 1, kernel_timeout: float | None = KERNEL_TIMEOUT) -> CompileResult:
     t0 = start_time if start_time is not None else time.perf_counter()
     clock = _Clock(last=t0)
     model = load_model(path)
@@ -112,7 +116,7 @@ def _compile(path, rules: Rules, allow_empty: bool, progress, start_time, fast_p
             "--rules or --panels-under/--walls select others); pass --allow-empty to write a map without walls"
         )
     total = len(cls.selected)
-    ex = extract(model, cls, rules, fast_path, progress, clock, jobs)
+    ex = extract(model, cls, rules, fast_path, progress, clock, jobs, kernel_timeout)
     issues += ex.issues
     walls, markers = ex.walls, ex.markers
     if not walls and not allow_empty:
@@ -163,7 +167,7 @@ class Extraction:
 
 def extract(
     model, cls, rules: Rules, fast_path: bool = True, progress: Callable[[str, int, int], None] | None = None,
-    clock: _Clock | None = None, jobs: int = 1,
+    clock: _Clock | None = None, jobs: int = 1, kernel_timeout: float | None = KERNEL_TIMEOUT,
 ) -> Extraction:
     """Geometry, walls, markers, frames and the climbable faces of a classified model."""
     clock = clock or _Clock()
@@ -178,7 +182,7 @@ def extract(
     obstacles = {e.guid for e in cls.frames + cls.envelopes} - faces  # any enclosing shape will do
     shapes, geo_issues = element_shapes(model.file, cls.selected, model.unit_scale,
                                         stage("geometry", len(cls.selected)), fast_path=fast_path,
-                                        enclosing=obstacles, jobs=jobs)
+                                        enclosing=obstacles, jobs=jobs, timeout=kernel_timeout)
     issues += geo_issues
     clock.lap("geometry")
     panel_faces, wall_issues = extract_panel_faces(cls.panels + cls.body_walls, shapes, LargeFaceFinder())
