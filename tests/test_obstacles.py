@@ -525,3 +525,32 @@ def test_segments_inside_a_hull_with_a_triangle_without_area_touch_it():
     assert d[0] == 0.0
     d = segments_hull(np.array([[0.5, 2.0, 0.5]]), np.array([[1.5, 2.0, 0.5]]), V, F)
     assert d[0] == pytest.approx(1.0, abs=1e-12)
+
+
+def test_a_member_of_pieces_apart_gets_a_cylinder_a_piece():
+    """A member written as studs spread over a wall (one body of many mapped items, as in
+    buildingSMART's elemented-wall example): one cylinder was a 2.5 m disc across the wall
+    holding 15x the studs, under twice their joint hull, so nothing was decomposed.  Pieces
+    that fill less than half their joint hull are measured against their own hulls."""
+    import trimesh
+
+    from bimclimb.compiler.frames import _analyse
+    from bimclimb.compiler.geometry import Mesh
+
+    rng = np.random.default_rng(5)
+    boxes = [([0.6 * i, 0.0, 0.0], [0.6 * i + 0.05, 0.1, 2.4 + 0.1 * (i % 2)]) for i in range(7)]
+    parts = [trimesh.creation.box(bounds=[lo, hi]) for lo, hi in boxes]
+    mesh = trimesh.util.concatenate(parts)
+    v, fc = np.asarray(mesh.vertices), np.asarray(mesh.faces)
+    solid = sum(float(np.prod(np.subtract(hi, lo))) for lo, hi in boxes)
+    assert convex_hull(v).volume > 10 * solid  # the joint hull is mostly air
+    local = _analyse(Mesh("test-studs", v, fc, np.eye(4), np.eye(4)), {})
+    cyls = local.local_parts()
+    assert cyls is not None and len(cyls) >= len(boxes)
+    assert local.cylinder.volume > 10 * solid
+    pts = np.concatenate([v] + [_box_points(lo, hi, 5000, rng) for lo, hi in boxes])
+    assert contains_any(cyls, pts, 1e-9).all()
+    # a box's section in discs of one row holds at best pi/2 of it (1.571x): the studs
+    # get that, against 19x in the one cylinder
+    assert union_volume(cyls) <= 1.6 * solid
+    assert union_volume(cyls) <= 0.1 * local.cylinder.volume

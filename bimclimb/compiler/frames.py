@@ -223,9 +223,34 @@ def _analyse(shape: Shape, profiles: dict[str, list | None]) -> _Local:
         parts = None
         if c.volume > DECOMPOSE_ABOVE * vol:
             parts = _section_cover(hull.vertices, c, profiles, None) if c.exact else decompose(shape.local, shape.faces, vol, cache=profiles)
+        elif (pieces := _apart(shape, vol)) is not None and c.volume > DECOMPOSE_ABOVE * pieces:
+            # pieces apart (studs written as one member spread over a wall): their joint hull
+            # is mostly air, so the cylinder is measured against the pieces' own hulls
+            parts = decompose(shape.local, shape.faces, pieces, cache=profiles)
     if parts is not None and _total(parts) >= c.volume:
         parts = None  # no better than the one cylinder
     return _Local(c, hull, None if parts is None else tuple(parts))
+
+
+#: pieces whose hulls fill less than this share of their joint hull are apart
+APART = 0.5
+
+
+def _apart(mesh: Mesh, whole: float) -> float | None:
+    """The summed hull volumes of ``mesh``'s connected components when there are several
+    and they fill less than :data:`APART` of their joint hull (``whole``), else None."""
+    from ..kernels.decompose import components
+
+    index = components(mesh.local, mesh.faces)
+    if len(index) < 2:
+        return None
+    total = 0.0
+    for c in index:
+        try:
+            total += convex_hull(mesh.local[c]).volume
+        except ValueError:  # a flat piece
+            pass
+    return total if 0 < total < APART * whole else None
 
 
 def _moved(c: Cylinder, R: np.ndarray, t: np.ndarray) -> Cylinder:
