@@ -107,3 +107,34 @@ def test_outline_prisms_equal_the_kernel(tekla):
             assert abs(f.hull.volume - g.hull.volume) <= 1e-9 * max(1.0, g.hull.volume), f.info.guid
         else:  # a circle: the circumscribed prism, as the fast path gives every circle
             assert _inside_hull(f.hull.vertices, kernel[f.info.guid].vertices, 1e-9).all(), f.info.guid
+
+
+def test_an_operand_the_kernel_stalls_on_is_left_to_the_true_body(tekla, monkeypatch):
+    """Reading the uncut operands runs in a watched child (compiler.watch): an element it
+    stalls on is left out (the kernel meshes its true body, watched too), the others are read
+    as before, and the compile's shapes hold every element."""
+    import time
+
+    from bimclimb.compiler import solids
+
+    model, cls = tekla
+    cut = [e for e in cls.frames if (b := _body(model, e)) is not None and first_operand(b)[1] > 0]
+    sample = cut[::12]
+    victim = sample[len(sample) // 2]
+    read = solids._OperandReader.__call__
+
+    def stalling(self, product):
+        if product.id() == victim.step_id:
+            while True:
+                time.sleep(0.05)
+        return read(self, product)
+
+    monkeypatch.setattr(solids._OperandReader, "__call__", stalling)
+    shapes, issues = obstacle_shapes(model.file, sample, model.unit_scale, timeout=1.0)
+    assert set(shapes) == {e.guid for e in sample} - {victim.guid}
+    assert {i.guid for i in issues} == set(shapes)
+    everything, warnings = element_shapes(model.file, sample, model.unit_scale, enclosing={e.guid for e in sample},
+                                          timeout=1.0)
+    assert set(everything) == {e.guid for e in sample}
+    assert isinstance(everything[victim.guid], Mesh)  # its true (cut) body, from the kernel
+    assert victim.guid not in {w.guid for w in warnings}

@@ -107,7 +107,7 @@ def element_shapes(
 
         cut = [e for e in elements if e.guid in enclosing and e.guid not in shapes]
         if cut:
-            found, issues = obstacle_shapes(model_file, _typed(model_file, cut), unit_scale, fast_path)
+            found, issues = obstacle_shapes(model_file, _typed(model_file, cut), unit_scale, fast_path, timeout=timeout)
             shapes.update(found)
     if progress is not None and shapes:
         progress(len(shapes))

@@ -97,6 +97,7 @@ def obstacle_shapes(
     fast_path: bool = True,
     settings=None,
     kernel: str | None = None,
+    timeout: float | None = None,
 ) -> tuple[dict[str, object], list[Issue]]:
     """Shapes of the obstacles ``elements`` that the fast path left to the kernel, keyed by
     GlobalId: a :class:`~.extrusions.Prism` of any right extrusion (every profile, by its
@@ -104,13 +105,31 @@ def obstacle_shapes(
     (a prism or the operand's mesh) with one ``envelope-conservative`` issue each.
     ``fast_path=False`` meshes every first operand with the kernel (the reference the
     prisms are tested against).  Elements this cannot treat are left out (the kernel meshes
-    their true body)."""
+    their true body), and so are those the kernel stalls or crashes on here (``timeout``:
+    :mod:`.watch`, which runs this in a watched child)."""
+    from .watch import watched
+
+    def work(chunk, fallback: bool):
+        if not fallback:  # else left out: mesh_elements tries the element's true body
+            yield from _obstacle_shapes(model_file, chunk, unit_scale, fast_path, settings, kernel)
+
+    records, _, _ = watched(work, elements, lambda e: e.guid, timeout)
+    out: dict[str, object] = {}
+    issues: list[Issue] = []
+    for guid, (shape, issue) in records:
+        out[guid] = shape
+        if issue is not None:
+            issues.append(issue)
+    return out, issues
+
+
+def _obstacle_shapes(model_file, elements, unit_scale, fast_path, settings, kernel):
+    """:func:`obstacle_shapes`'s ``(GlobalId, (shape, issue or None))``, element by element."""
+
     from .geometry import KERNEL, Mesh, _has_area, mesh_key, settings as kernel_settings
 
     s = settings or kernel_settings()
     reader = _OperandReader(model_file, unit_scale, s, kernel or KERNEL)
-    out: dict[str, object] = {}
-    issues: list[Issue] = []
     meshed: dict[int, tuple[np.ndarray, np.ndarray] | None] = {}
     for e in elements:
         product = model_file.by_id(e.step_id)
@@ -146,12 +165,12 @@ def obstacle_shapes(
                 continue
             matrix = placement if mapped is None else placement @ mapped
             shape = Mesh(mesh_key(v, fc), v, fc, matrix, placement)
-        out[e.guid] = shape
+        issue = None
         if cuts:
-            issues.append(Issue(e.guid, e.ifc_class,
-                                f"obstacle of the uncut member: {cuts} boolean difference{'s' if cuts > 1 else ''} "
-                                "not subtracted (the envelope encloses the element, conservatively)", CONSERVATIVE))
-    return out, issues
+            issue = Issue(e.guid, e.ifc_class,
+                          f"obstacle of the uncut member: {cuts} boolean difference{'s' if cuts > 1 else ''} "
+                          "not subtracted (the envelope encloses the element, conservatively)", CONSERVATIVE)
+        yield e.guid, (shape, issue)
 
 
 def _outline(profile, solid, scale: float, s, kernel: str) -> tuple[np.ndarray, float | None, str]:
