@@ -13,7 +13,10 @@ Readers
     ``distortion_model`` (``plumb_bob``, ``rational_polynomial``, ``equidistant`` = fisheye),
     ``image_width``, ``image_height``;
   - a dumped ``sensor_msgs/CameraInfo`` message (``K``/``k``, ``D``/``d``, ``width``,
-    ``height``, ``distortion_model``).
+    ``height``, ``distortion_model``);
+  - a Kalibr calibration (``camchain.yaml``: ``cam0`` with ``intrinsics``,
+    ``distortion_model`` radtan / equidistant / none, ``distortion_coeffs``, ``resolution``;
+    the first camera of a chain).
 
   Errors are one line naming the file and the key.
 * :func:`read_hand_eye` reads ``T_camera_end`` (the swinging end in the camera frame, so that
@@ -200,7 +203,7 @@ class Camera:
 # reading
 # ----------------------------------------------------------------------------------------------
 def read_camera(path: str | Path) -> Camera:
-    """Read a camera calibration file (OpenCV FileStorage or ROS camera_info YAML)."""
+    """Read a camera calibration file (OpenCV FileStorage, ROS camera_info or Kalibr YAML)."""
     path = Path(path)
     text = _read_text(path)
     if _looks_like_filestorage(path, text):
@@ -373,7 +376,58 @@ def _camera_from_mapping(path: Path, data: dict) -> Camera:
         height = _pos_int(path, data, lower.get("height", "height"))
         model = _model_name(path, data.get(lower.get("distortion_model", "distortion_model"), "plumb_bob"))
         return _make_camera(path, K, dist, width, height, model)
+    kalibr = _kalibr_camera(path, data)
+    if kalibr is not None:
+        return kalibr
     raise InputError(f"{path}: key camera_matrix missing")
+
+
+#: Kalibr's distortion models as OpenCV's (radtan's k1 k2 r1 r2 are OpenCV's k1 k2 p1 p2)
+_KALIBR_MODELS = {"radtan": PINHOLE, "none": PINHOLE, "equidistant": FISHEYE}
+
+
+def _kalibr_camera(path: Path, data: dict) -> Camera | None:
+    """A Kalibr calibration (``camchain.yaml``, ``camchain-imucam.yaml``: ``cam0``, ``cam1``
+    ... each with ``camera_model``, ``intrinsics: [fu, fv, pu, pv]``, ``distortion_model``,
+    ``distortion_coeffs``, ``resolution: [w, h]``; or one such camera at the top level): its
+    first camera, or None when ``data`` is not one."""
+    import re
+
+    cams = sorted((k for k, v in data.items() if re.fullmatch(r"cam\d+", str(k)) and isinstance(v, dict)),
+                  key=lambda k: int(str(k)[3:]))
+    if cams:
+        node, where = data[cams[0]], f"{cams[0]}."
+    elif "intrinsics" in data and "camera_model" in data:
+        node, where = data, ""
+    else:
+        return None
+    kind = str(node.get("camera_model", "pinhole")).strip().lower()
+    if kind != "pinhole":
+        raise InputError(f"{path}: key {where}camera_model is {kind!r}; only Kalibr's pinhole model maps to "
+                         "OpenCV's lens models")
+    if "intrinsics" not in node:
+        raise InputError(f"{path}: key {where}intrinsics missing")
+    intr = _flat_matrix(path, node["intrinsics"], where + "intrinsics").ravel()
+    if intr.size != 4:
+        raise InputError(f"{path}: key {where}intrinsics has {intr.size} numbers, expected [fu, fv, pu, pv]")
+    fu, fv, pu, pv = intr.tolist()
+    name = str(node.get("distortion_model", "none")).strip().lower()
+    if name not in _KALIBR_MODELS:
+        raise InputError(f"{path}: key {where}distortion_model: unknown model {name!r} "
+                         f"(known: {', '.join(sorted(_KALIBR_MODELS))})")
+    dist = _flat_matrix(path, node.get("distortion_coeffs", []), where + "distortion_coeffs").ravel()
+    if name == "none" and dist.size and np.any(dist != 0):
+        raise InputError(f"{path}: key {where}distortion_coeffs given with distortion_model none")
+    if name == "radtan" and dist.size != 4:
+        raise InputError(f"{path}: key {where}distortion_coeffs has {dist.size} numbers, radtan takes 4 (k1 k2 r1 r2)")
+    res = node.get("resolution")
+    size = _flat_matrix(path, res, where + "resolution").ravel() if res is not None else np.zeros(0)
+    if size.size != 2:
+        raise InputError(f"{path}: key {where}resolution missing or not [width, height]")
+    width = _pos_int(path, {"width": size[0].item()}, "width")
+    height = _pos_int(path, {"height": size[1].item()}, "height")
+    K = np.array([[fu, 0.0, pu], [0.0, fv, pv], [0.0, 0.0, 1.0]])
+    return _make_camera(path, K, dist if dist.size else np.zeros(4), width, height, _KALIBR_MODELS[name])
 
 
 def _ros_matrix(path: Path, data: dict, key: str) -> np.ndarray:
@@ -462,7 +516,8 @@ def _make_camera(path: Path, K: np.ndarray, dist: np.ndarray, width: int, height
 # ----------------------------------------------------------------------------------------------
 def write_camera(path: str | Path, camera: Camera, dialect: str = "opencv") -> None:
     """Write ``camera``: ``dialect="opencv"`` through ``cv2.FileStorage`` (the format follows
-    the suffix: .yaml/.yml, .json, .xml) or ``"ros"`` (camera_info calibration YAML)."""
+    the suffix: .yaml/.yml, .json, .xml), ``"ros"`` (camera_info calibration YAML) or
+    ``"kalibr"`` (a camchain of one camera, ``cam0``; pinhole with k1 k2 p1 p2, or fisheye)."""
     path = Path(path)
     if dialect == "opencv":
         import cv2
@@ -496,8 +551,21 @@ def write_camera(path: str | Path, camera: Camera, dialect: str = "opencv") -> N
             "projection_matrix:", "  rows: 3", "  cols: 4", f"  data: {_yaml_list(P.ravel())}",
         ]
         write_atomic(path, "\n".join(lines) + "\n")
+    elif dialect == "kalibr":
+        dist = camera.dist if camera.dist.size else np.zeros(4)
+        if camera.model == FISHEYE:
+            model = "equidistant"
+        elif dist.size > 4 and np.any(dist[4:] != 0):
+            raise ValueError("Kalibr's radtan model holds k1 k2 p1 p2 only: this camera has k3 or more")
+        else:
+            model = "radtan"
+        fx, fy, cx, cy = camera.K[0, 0], camera.K[1, 1], camera.K[0, 2], camera.K[1, 2]
+        lines = ["cam0:", "  camera_model: pinhole", f"  intrinsics: {_yaml_list([fx, fy, cx, cy])}",
+                 f"  distortion_model: {model}", f"  distortion_coeffs: {_yaml_list(dist[:4])}",
+                 f"  resolution: [{camera.width}, {camera.height}]"]
+        write_atomic(path, "\n".join(lines) + "\n")
     else:
-        raise ValueError(f"unknown camera file dialect {dialect!r} (opencv, ros)")
+        raise ValueError(f"unknown camera file dialect {dialect!r} (opencv, ros, kalibr)")
 
 
 def _yaml_list(values) -> str:

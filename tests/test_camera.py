@@ -244,3 +244,61 @@ def test_calibrate_hand_eye_output_with_the_flag(tmp_path):
     fs.write("t_cam2gripper", t)
     fs.release()
     np.testing.assert_allclose(read_hand_eye(tmp_path / "named.yaml"), T_CE, atol=1e-6)
+
+
+def _kalibr_radtan(xy: np.ndarray, k1: float, k2: float, r1: float, r2: float) -> np.ndarray:
+    """Kalibr's radial-tangential model on normalized points, written out from its paper's
+    formula (not OpenCV's code)."""
+    x, y = xy[:, 0], xy[:, 1]
+    rr = x * x + y * y
+    radial = 1 + k1 * rr + k2 * rr * rr
+    return np.stack([x * radial + 2 * r1 * x * y + r2 * (rr + 2 * x * x),
+                     y * radial + r1 * (rr + 2 * y * y) + 2 * r2 * x * y], axis=1)
+
+
+def test_kalibr_camchain_first_camera(tmp_path):
+    """A Kalibr camchain (the calibration of most visual-inertial rigs): cam0's pinhole
+    intrinsics and radtan distortion, whose projections are Kalibr's formula's."""
+    p = tmp_path / "camchain-imucam.yaml"
+    p.write_text(
+        "cam0:\n"
+        "  T_cam_imu:\n  - [1, 0, 0, 0.01]\n  - [0, 1, 0, 0.0]\n  - [0, 0, 1, 0.0]\n  - [0, 0, 0, 1]\n"
+        "  camera_model: pinhole\n"
+        "  intrinsics: [612.5, 611.25, 322.75, 241.5]\n"
+        "  distortion_model: radtan\n"
+        "  distortion_coeffs: [-0.21, 0.045, 0.0011, -0.0007]\n"
+        "  resolution: [640, 480]\n"
+        "  rostopic: /cam0/image_raw\n"
+        "cam1:\n"
+        "  camera_model: pinhole\n  intrinsics: [1, 1, 1, 1]\n  distortion_model: radtan\n"
+        "  distortion_coeffs: [0, 0, 0, 0]\n  resolution: [10, 10]\n")
+    cam = read_camera(p)
+    assert cam.model == PINHOLE and (cam.width, cam.height) == (640, 480)
+    assert np.allclose(cam.K, [[612.5, 0, 322.75], [0, 611.25, 241.5], [0, 0, 1]], atol=0)
+    rng = np.random.default_rng(3)
+    P = np.c_[rng.uniform(-0.4, 0.4, (50, 2)), np.ones(50)] * rng.uniform(1, 3, (50, 1))
+    xy = _kalibr_radtan(P[:, :2] / P[:, 2:], -0.21, 0.045, 0.0011, -0.0007)
+    expect = xy * [612.5, 611.25] + [322.75, 241.5]
+    assert np.abs(cam.project(P) - expect).max() < 1e-9
+
+
+def test_kalibr_equidistant_is_fisheye_and_other_models_are_refused(tmp_path):
+    p = tmp_path / "cam.yaml"
+    p.write_text("cam0:\n  camera_model: pinhole\n  intrinsics: [300, 300, 320, 240]\n"
+                 "  distortion_model: equidistant\n  distortion_coeffs: [0.1, -0.02, 0.003, -0.0004]\n"
+                 "  resolution: [640, 480]\n")
+    cam = read_camera(p)
+    assert cam.model == FISHEYE and np.allclose(cam.dist, [0.1, -0.02, 0.003, -0.0004], atol=0)
+    for body, words in (("camera_model: omni", "cam0.camera_model is 'omni'"),
+                        ("distortion_model: fov", "unknown model 'fov'"),
+                        ("distortion_coeffs: [0.1, 0.2, 0.3]", "radtan takes 4"),
+                        ("intrinsics: [300, 300, 320]", "expected [fu, fv, pu, pv]"),
+                        ("resolution: [640]", "resolution missing")):
+        base = {"camera_model": "pinhole", "intrinsics": "[300, 300, 320, 240]", "distortion_model": "radtan",
+                "distortion_coeffs": "[0.1, 0.0, 0.0, 0.0]", "resolution": "[640, 480]"}
+        key, value = body.split(": ", 1)
+        base[key] = value
+        p.write_text("cam0:\n" + "".join(f"  {k}: {v}\n" for k, v in base.items()))
+        with pytest.raises(InputError) as err:
+            read_camera(p)
+        assert str(p) in str(err.value) and words in str(err.value), str(err.value)

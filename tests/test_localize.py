@@ -404,3 +404,19 @@ def test_ippe_square_solutions_face_the_camera(clean_views):
     assert np.abs(sols[0][0] - T_cm).max() < 1e-5
     # a camera straight in front sees R_camera_marker ~ diag(1, -1, -1) (facts.md)
     assert np.abs(np.abs(np.diag(T_cm[:3, :3])) - 1).max() < 1e-9
+
+
+def test_cli_with_a_kalibr_camchain_gives_the_ros_calibrations_pose(cli_scene, tmp_path):
+    """The same camera written as a Kalibr camchain (cam0, radtan) localises the same image
+    to the same pose as its ROS camera_info file."""
+    d = cli_scene
+    chain = tmp_path / "camchain.yaml"
+    write_camera(chain, CAM, dialect="kalibr")
+    img = str(d / "imgs" / "frame_0001.png")
+    out = []
+    for cam in (d / "cam.yaml", chain):
+        r = CliRunner().invoke(main, ["localize", img, "--map", str(d / "map.json"), "--camera", str(cam),
+                                      "--method", "nearest", "-q"])
+        assert r.exit_code == 0, r.output
+        out.append(np.array(json.loads(r.output)["T_world_camera"]))
+    assert np.abs(out[0] - out[1]).max() < 1e-9

@@ -34,7 +34,7 @@ NAMES = model_names()
 def out_dir(tmp_path_factory):
     d = tmp_path_factory.mktemp("samples")
     paths = write_all(d)
-    localization = ["camera.yaml", "camera_info.yaml", "hand_eye.yaml", "poses.json", "plan.json"]
+    localization = ["camera.yaml", "camera_info.yaml", "camchain.yaml", "hand_eye.yaml", "poses.json", "plan.json"]
     assert sorted(p.name for p in paths) == sorted([f"{n}.ifc" for n in NAMES] + [f"{n}.truth.json" for n in NAMES]
                                                    + localization)
     return d
@@ -238,7 +238,7 @@ def test_committed_samples_are_current(out_dir):
 
 
 def test_localization_samples_read_back_as_generated():
-    """samples/camera.yaml, camera_info.yaml, hand_eye.yaml, poses.json and plan.json are what
+    """samples/camera.yaml, camera_info.yaml, camchain.yaml, hand_eye.yaml, poses.json and plan.json are what
     the generator meant, through the readers the CLI uses; every pose sees its marker from the
     front at the stated distance, and every foothold lies on its wall's plane."""
     import numpy as np
@@ -250,10 +250,12 @@ def test_localization_samples_read_back_as_generated():
     from bimclimb.samplegen.localization import CAMERA, VIEWS, hand_eye
 
     root = Path(__file__).resolve().parents[1] / "samples"
-    for name in ("camera.yaml", "camera_info.yaml"):
+    for name in ("camera.yaml", "camera_info.yaml", "camchain.yaml"):
         cam = read_camera(root / name)
         assert (cam.width, cam.height) == (CAMERA.width, CAMERA.height)
-        assert np.allclose(cam.K, CAMERA.K, atol=1e-9) and np.allclose(cam.dist[:5], CAMERA.dist, atol=1e-12)
+        n = cam.dist.size  # Kalibr's radtan holds k1 k2 p1 p2: the sample's k3 is 0
+        assert np.allclose(cam.K, CAMERA.K, atol=1e-9) and np.allclose(cam.dist[:5], CAMERA.dist[:n], atol=1e-12)
+        assert not np.any(CAMERA.dist[n:])
     assert np.allclose(read_hand_eye(root / "hand_eye.yaml"), hand_eye(), atol=1e-12)
     truth = load_truth(root / "facade_ifc4_m.truth.json")
     by_id = {m["id"]: np.array(m["T_world_marker"]) for m in truth["markers"]}

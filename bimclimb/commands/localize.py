@@ -14,7 +14,7 @@ import click
 @click.option("--map", "map_path", required=True, type=click.Path(path_type=Path, dir_okay=False),
               help="climbing map (JSON) whose markers the camera sees")
 @click.option("--camera", "camera_path", required=True, type=click.Path(path_type=Path, dir_okay=False),
-              help="camera calibration: OpenCV FileStorage YAML or ROS camera_info YAML")
+              help="camera calibration: OpenCV FileStorage, ROS camera_info or Kalibr camchain YAML")
 @click.option("--hand-eye", "hand_eye_path", type=click.Path(path_type=Path, dir_okay=False),
               help="T_camera_end (YAML/JSON); identity when omitted")
 @click.option("--hand-eye-is-camera-to-gripper", "camera_to_gripper", is_flag=True,

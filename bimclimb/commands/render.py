@@ -11,7 +11,7 @@ import click
 @click.command("render")
 @click.argument("map_path", metavar="MAP", type=click.Path(path_type=Path, dir_okay=False))
 @click.option("--camera", "camera_path", required=True, type=click.Path(path_type=Path, dir_okay=False),
-              help="camera calibration (OpenCV FileStorage or ROS camera_info YAML)")
+              help="camera calibration (OpenCV FileStorage, ROS camera_info or Kalibr camchain YAML)")
 @click.option("--poses", "poses_path", required=True, type=click.Path(path_type=Path, dir_okay=False),
               help='JSON list (or JSONL) of {"name", "T_world_camera"}')
 @click.option("-o", "--output", "out_dir", required=True, type=click.Path(path_type=Path, file_okay=False),

@@ -12,7 +12,7 @@ import click
 @click.command("track")
 @click.argument("rgbd_dir", type=click.Path(path_type=Path))
 @click.option("--camera", "camera_path", required=True, type=click.Path(path_type=Path, dir_okay=False),
-              help="depth camera calibration (OpenCV FileStorage or ROS camera_info YAML)")
+              help="depth camera calibration (OpenCV FileStorage, ROS camera_info or Kalibr camchain YAML)")
 @click.option("--robot", "robot_path", required=True, type=click.Path(path_type=Path, dir_okay=False),
               help="robot body description (box: length, width, height H)")
 @click.option("-o", "--output", required=True, type=click.Path(path_type=Path, dir_okay=False), help="TRACK.jsonl")

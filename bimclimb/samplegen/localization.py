@@ -74,15 +74,17 @@ def _rounded(value, digits: int = 9):
 
 
 def write_localization_samples(out_dir: str | Path, facade_ifc: str | Path) -> list[Path]:
-    """Write camera.yaml (OpenCV FileStorage), camera_info.yaml (ROS), hand_eye.yaml,
-    poses.json and plan.json (planned by ``bimclimb plan``) into ``out_dir``; poses and plan
-    follow ``facade_ifc``."""
+    """Write camera.yaml (OpenCV FileStorage), camera_info.yaml (ROS), camchain.yaml (Kalibr),
+    hand_eye.yaml, poses.json and plan.json (planned by ``bimclimb plan``) into ``out_dir``;
+    poses and plan follow ``facade_ifc``."""
     from ..compiler.pipeline import compile_model
 
     out = Path(out_dir)
-    paths = [out / "camera.yaml", out / "camera_info.yaml", out / "hand_eye.yaml", out / "poses.json", out / "plan.json"]
+    paths = [out / "camera.yaml", out / "camera_info.yaml", out / "hand_eye.yaml", out / "poses.json", out / "plan.json",
+             out / "camchain.yaml"]
     write_camera(paths[0], CAMERA, dialect="opencv")
     write_camera(paths[1], CAMERA, dialect="ros")
+    write_camera(paths[5], CAMERA, dialect="kalibr")
     write_hand_eye(paths[2], hand_eye())
     truth = load_truth(truth_path(facade_ifc))
     paths[3].write_text(json.dumps(sample_poses(truth), indent=1) + "\n")
