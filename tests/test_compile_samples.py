@@ -219,3 +219,47 @@ def test_moving_the_site_moves_the_map(tmp_path):
             assert np.abs(ends - got).max() < 1e-8 and abs(frames[x.guid].radius - x.radius) < 1e-9
 
     check()
+
+
+def _facade_only(tmp_path, behind: str):
+    """A curtain wall of 3 x 2 glass panels (its exterior faces -Y) and behind it nothing
+    (``alone``: a façade contractor's model), one spandrel wall 0.3 m behind the glass
+    (``spandrel``), or the building's walls, 8 m deep (``building``); its file and truth."""
+    from bimclimb.samplegen.common import Model, translation
+
+    m = Model("facade-only", "IFC4", "mm")
+    storey = m.skeleton(np.eye(4), np.eye(4), np.eye(4))
+    m.wall_truth(m.curtain_wall("cw", translation(2.0, 1.0, 0.0), 3, 2))
+    walls = {"alone": [], "spandrel": [(5.0, 1.3, 6.0, 0.2)],
+             "building": [(5.0, 9.0, 6.0, 0.3), (2.2, 5.0, 0.3, 8.0), (7.8, 5.0, 0.3, 8.0),
+                          (5.0, 5.0, 3.0, 0.2), (3.5, 7.0, 0.2, 3.0), (6.5, 7.0, 0.2, 3.0)]}[behind]
+    for i, (x, y, w, d) in enumerate(walls):
+        wall = m.root("IfcWall", f"wall/{i}", name="Wall")
+        m.contain(storey, [wall])
+        m.place(wall, translation(x, y, 0.0), storey)
+        m.body(wall, [m.extrude(m.rect_profile(w, d), 3.0)])
+    f, truth = m.finish()
+    path = tmp_path / f"facade_{behind}.ifc"
+    f.write(str(path))
+    return path, truth
+
+
+@pytest.mark.parametrize("behind", ["alone", "spandrel", "building"])
+def test_exterior_side_of_a_facade_alone_is_flagged_uncertain(tmp_path, behind):
+    """A model of the façade alone puts the computed building centre in the glass plane, or
+    (a spandrel wall behind it) centimetres from it: which side is exterior then rests on an
+    exporter's placement origin, so every unmarked panel is an ambiguous-side warning (the
+    exterior face still taken away from the centre); with the building behind, none is.  The
+    normals are the truth's wherever the centre is off the plane."""
+    path, truth = _facade_only(tmp_path, behind)
+    r = compile_model(path, allow_empty=True)
+    flagged = {w.guid: w.message for w in r.report.warnings if w.code == "ambiguous-side"}
+    panels = {w.guid for w in r.map.walls}
+    assert len(panels) == 6
+    assert set(flagged) == (set() if behind == "building" else panels)
+    if behind == "spandrel":
+        assert all("uncertain (the building centre lies 0.0" in m for m in flagged.values()), flagged
+    if behind != "alone":
+        expect = {w["guid"]: np.array(w["normal"]) for w in truth["walls"]}
+        for w in r.map.walls:
+            assert np.allclose(w.normal, expect[w.guid], atol=1e-9)

@@ -207,7 +207,7 @@ def extract(
     faces_with_markers: dict[int, set[int]] = {}
     for m in markers:
         faces_with_markers.setdefault(m.panel_index, set()).add(m.face_index)
-    walls, choose_issues = choose_walls(panel_faces, faces_with_markers, centre)
+    walls, choose_issues = choose_walls(panel_faces, faces_with_markers, centre, rules.building_centre is not None)
     issues += choose_issues
     clock.lap("walls")
     return Extraction(shapes, panel_faces, markers, frames, envelopes, walls, issues)

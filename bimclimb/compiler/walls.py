@@ -237,16 +237,24 @@ def extract_panel_faces(
     return out, issues
 
 
+#: a computed building centre nearer than this (m) to an unmarked panel's plane leaves its
+#: exterior side uncertain (a building is metres deep; a model of its façade alone is not)
+SIDE_MARGIN = 0.5
+
+
 def choose_walls(
     panels: list[PanelFaces],
     marker_faces: dict[int, set[int]],
     centre: np.ndarray,
+    centre_given: bool = False,
 ) -> tuple[list[WallPart], list[Issue]]:
     """The climbable face(s) of every panel, split into convex parts.
 
     ``marker_faces``: panel index -> indices (0/1) of its faces that carry markers.
     ``centre``: the building's centre; a face without markers is climbable when it faces
-    away from it.  A panel with markers on both faces gives both faces.
+    away from it (an ``ambiguous-side`` warning when a computed centre, not
+    ``centre_given`` by the rules, lies within :data:`SIDE_MARGIN` of its plane).  A panel
+    with markers on both faces gives both faces.
     """
     walls: list[WallPart] = []
     issues: list[Issue] = []
@@ -266,6 +274,13 @@ def choose_walls(
                 chosen = [0 if key[0] >= key[1] else 1]
             else:
                 chosen = [0 if d[0] > d[1] else 1]
+                # half the gap between the faces' distances: the centre's from the mid-plane
+                if not centre_given and abs(d[0] - d[1]) < 2 * SIDE_MARGIN:
+                    issues.append(Issue(pf.info.guid, pf.info.ifc_class,
+                                        f"exterior side uncertain (the building centre lies {abs(d[0] - d[1]) / 2:.3g} m "
+                                        "from the panel's plane: a model of the façade alone?); took the face facing "
+                                        "away from it; add a marker or set building_centre in --rules",
+                                        "ambiguous-side"))
         elif len(chosen) == 2:
             issues.append(Issue(pf.info.guid, pf.info.ifc_class,
                                 "markers on both faces of one panel: both faces are climbable walls", "two-sided"))
