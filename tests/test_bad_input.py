@@ -205,6 +205,30 @@ def test_unknown_length_unit_is_a_warning(tmp_path):
     assert not [w for w in json.loads(report.read_text())["warnings"] if w["code"] == "length-unit"]
 
 
+def test_references_to_missing_entities_are_a_warning_naming_them(tmp_path):
+    """A hand-edited or cut file: a profile every brace uses is gone.  The parser says so in
+    its log only; the report now says it too (once, naming the entity), beside each brace's
+    geometry-failed warning, and the rest compiles."""
+    text = (SAMPLES / "table1_01.ifc").read_text()
+    line = "#93=IFCCIRCLEPROFILEDEF(.AREA.,$,#18,25.);\n"
+    assert text.count(line) == 1 and text.count("IFCEXTRUDEDAREASOLID(#93,") > 0
+    src = tmp_path / "cut.ifc"
+    src.write_text(text.replace(line, ""))
+    report = tmp_path / "r.json"
+    result = run("compile", src, "-o", tmp_path / "m.map.json", "--report", report, "-q", "--allow-empty")
+    assert result.exit_code == 0, result.stderr
+    r = json.loads(report.read_text())
+    dangling = [w for w in r["warnings"] if w["code"] == "dangling-reference"]
+    assert len(dangling) == 1 and "#93" in dangling[0]["message"] and str(src) in dangling[0]["message"]
+    failed = [w for w in r["warnings"] if w["code"] == "geometry-failed"]
+    assert failed and r["counts"]["frames"] + len(failed) == 18
+    report2 = tmp_path / "r2.json"
+    result = run("compile", SAMPLES / "table1_01.ifc", "-o", tmp_path / "m2.map.json", "--report", report2, "-q",
+                 "--allow-empty")
+    assert result.exit_code == 0, result.stderr
+    assert not [w for w in json.loads(report2.read_text())["warnings"] if w["code"] == "dangling-reference"]
+
+
 # ------------------------------------------------------------------------------------------
 # map readers: finite numbers, and validate's checks before returning
 # ------------------------------------------------------------------------------------------

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,8 +28,9 @@ class LoadedModel:
     file: ifcopenshell.file
     source: Source
     unit_scale: float
-    #: problems that do not stop the compile (e.g. an unknown length unit)
-    warnings: tuple[str, ...] = ()
+    #: problems that do not stop the compile: (warning code, message), e.g. an unknown
+    #: length unit (``length-unit``), references to missing entities (``dangling-reference``)
+    warnings: tuple[tuple[str, str], ...] = ()
     project_guid: str | None = None
 
 
@@ -59,6 +61,7 @@ def load_model(path: str | Path) -> LoadedModel:
             f"{path}: IFC schema {declared} is not supported (supported: IFC2X3, IFC4, IFC4X3); "
             "re-export the model as IFC2X3 or IFC4"
         )
+    log_before = ifcopenshell.get_log() if hasattr(ifcopenshell, "get_log") else ""
     try:
         f = ifcopenshell.open(str(path))
     except Exception as exc:  # ifcopenshell raises bare exceptions for parse errors
@@ -69,7 +72,8 @@ def load_model(path: str | Path) -> LoadedModel:
     if not f.by_type("IfcProject"):
         raise InputError(f"{path}: no IfcProject (not a complete IFC model)")
     scale, unit_warning = _length_unit_scale(f)
-    warnings = (f"{path}: {unit_warning}",) if unit_warning else ()
+    warnings = ((("length-unit", f"{path}: {unit_warning}"),) if unit_warning else ()) + _dangling(
+        path, ifcopenshell.get_log() if hasattr(ifcopenshell, "get_log") else "", log_before)
     source = Source(
         file=path.name,
         sha256=hashlib.sha256(data).hexdigest(),
@@ -81,6 +85,26 @@ def load_model(path: str | Path) -> LoadedModel:
     project = f.by_type("IfcProject")[0]
     return LoadedModel(path=path, file=f, source=source, unit_scale=scale, warnings=warnings,
                        project_guid=getattr(project, "GlobalId", None))
+
+
+_DANGLING = re.compile(r"Instance reference #(\d+) used by instance #(\d+)")
+
+
+def _dangling(path: Path, log: str, before: str) -> tuple[tuple[str, str], ...]:
+    """A ``dangling-reference`` warning when the parser found references to entities the
+    file does not hold (a truncated or hand-edited file): the elements using them may lose
+    their geometry, and their warnings then say only that the kernel made nothing."""
+    text = log[len(before):] if log.startswith(before) else log
+    found = _DANGLING.findall(text)
+    if not found:
+        return ()
+    missing = sorted({int(m) for m, _ in found})
+    users = sorted({int(u) for _, u in found})
+    more = f" and {len(missing) - 3} more" if len(missing) > 3 else ""
+    return (("dangling-reference",
+             f"{path}: {len(found)} reference{'s' if len(found) > 1 else ''} to entities the file does not hold "
+             f"(#{', #'.join(map(str, missing[:3]))}{more}, used by #{users[0]}"
+             f"{' and others' if len(users) > 1 else ''}): elements using them may have no geometry"),)
 
 
 def _length_unit_scale(f: ifcopenshell.file) -> tuple[float, str | None]:

@@ -108,7 +108,7 @@ def _compile(path, rules: Rules, allow_empty: bool, progress, start_time, fast_p
     clock.lap("load")
     cls = classify(model, rules)
     clock.lap("classify")
-    issues: list[Issue] = [Issue(model.project_guid, "IfcProject", w, "length-unit") for w in model.warnings]
+    issues: list[Issue] = [Issue(model.project_guid, "IfcProject", w, code) for code, w in model.warnings]
     issues += cls.issues
     if not cls.panels and not cls.body_walls and not allow_empty:
         raise ModelError(
