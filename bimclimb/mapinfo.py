@@ -23,7 +23,7 @@ def map_info(climbing_map: ClimbingMap) -> dict[str, Any]:
     Keys: ``schema_version``, ``source`` (file, schema, sha256, application), ``counts``
     (walls, panels = distinct wall guids, markers, markers_by_dictionary, frames, envelopes),
     ``extents`` (min, max, size of the box holding every wall vertex, marker corner and
-    cylinder - endpoints +- radius - or None for an empty map), ``area`` (total and
+    cylinder - its exact box, the end discs' - or None for an empty map), ``area`` (total and
     by_storey, m^2, from the walls' ``area``) and ``markers_per_wall`` (the walls that host
     markers: wall_id, guid, part, storey, markers [{id, dictionary}])."""
     m = climbing_map
@@ -52,8 +52,12 @@ def map_info(climbing_map: ClimbingMap) -> dict[str, Any]:
         hi.append(p.max(axis=0))
     for f in m.frames:
         p = np.asarray([f.p0, f.p1], dtype=float)
-        lo.append(p.min(axis=0) - f.radius)
-        hi.append(p.max(axis=0) + f.radius)
+        d = p[1] - p[0]
+        n = float(np.linalg.norm(d))
+        # the end discs' extent along each world axis: r sqrt(1 - a_i^2) (a = the unit axis)
+        reach = f.radius * np.sqrt(np.clip(1.0 - (d / n) ** 2, 0.0, 1.0)) if n > 0 else np.full(3, f.radius)
+        lo.append(p.min(axis=0) - reach)
+        hi.append(p.max(axis=0) + reach)
     if lo:
         bmin = np.min(lo, axis=0)
         bmax = np.max(hi, axis=0)

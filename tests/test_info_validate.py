@@ -323,3 +323,22 @@ def test_missing_map_file(tmp_path, command):
     assert res.exit_code == 1
     lines = [ln for ln in res.output.splitlines() if ln.strip()]
     assert len(lines) == 1 and lines[0].startswith("bimclimb: error: ") and "none.json" in lines[0]
+
+
+def test_extents_are_the_exact_box_of_what_the_map_holds(cmap):
+    """The box of the walls, markers and cylinders themselves (their end circles sampled
+    finely): a cylinder's ends reach r sqrt(1 - a_i^2) along axis i, not r along every axis
+    (a vertical column seemed to reach below the floor by its radius)."""
+    from bimclimb.kernels.polygon import plane_basis
+
+    pts = [p for w in cmap.walls for p in w.polygon] + [p for m in cmap.markers for p in m.corners]
+    t = np.linspace(0.0, 2 * np.pi, 2000, endpoint=False)
+    for f in cmap.frames:
+        p0, p1 = np.asarray(f.p0), np.asarray(f.p1)
+        u, v = plane_basis((p1 - p0) / np.linalg.norm(p1 - p0))
+        ring = f.radius * (np.cos(t)[:, None] * u + np.sin(t)[:, None] * v)
+        pts += list(p0 + ring) + list(p1 + ring)
+    pts = np.array(pts)
+    info = map_info(cmap)
+    lo, hi = np.array(info["extents"]["min"]), np.array(info["extents"]["max"])
+    assert np.allclose(lo, pts.min(axis=0), atol=1e-5) and np.allclose(hi, pts.max(axis=0), atol=1e-5)
