@@ -263,3 +263,27 @@ def test_exterior_side_of_a_facade_alone_is_flagged_uncertain(tmp_path, behind):
         expect = {w["guid"]: np.array(w["normal"]) for w in truth["walls"]}
         for w in r.map.walls:
             assert np.allclose(w.normal, expect[w.guid], atol=1e-9)
+
+
+def test_a_window_without_plates_says_why_it_is_no_panel(tmp_path):
+    """A window whose body is its frame and glass as separate solids and which has no
+    IfcPlate part (as Revit's IFC2X3 windows are), taken with --panels-under IfcWindow: the
+    warning says the body is several solids, not only that its faces differ."""
+    from bimclimb.rules import Rules
+    from bimclimb.samplegen.common import Model, translation
+
+    m = Model("window", "IFC4", "mm")
+    storey = m.skeleton(np.eye(4), np.eye(4), np.eye(4))
+    win = m.root("IfcWindow", "window", name="Window")
+    m.contain(storey, [win])
+    m.place(win, translation(1.0, 0.0, 1.0), storey)
+    frame = [m.extrude(m.rect_profile(0.06, 0.08), 1.2, translation(x, 0.0, 0.0)) for x in (-0.57, 0.57)]
+    # the glass flush with the frame's outer face: that face is glass and frame together
+    glass = m.extrude(m.rect_profile(1.08, 0.01), 1.2, translation(0.0, 0.035, 0.0))
+    m.body(win, frame + [glass])
+    f, _ = m.finish()
+    path = tmp_path / "window.ifc"
+    f.write(str(path))
+    r = compile_model(path, Rules(panel_containers=["IfcWindow"]), allow_empty=True)
+    (w,) = [w for w in r.report.warnings if w.guid == win.GlobalId]
+    assert w.code == "not-thin-solid" and "its body is 3 separate solids" in w.message, w.message

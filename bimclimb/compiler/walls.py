@@ -231,10 +231,23 @@ def extract_panel_faces(
             continue
         large, reason = finder(shape)
         if large is None:
+            pieces = _pieces(shape)
+            if pieces > 1:  # a window without IfcPlate parts: its body is frame, sashes and glass
+                reason += (f"; its body is {pieces} separate solids (a window's frame, sashes and glass?) and it "
+                           "has no IfcPlate part to take as the panel")
             issues.append(Issue(info.guid, info.ifc_class, f"panel skipped: {reason}", "not-thin-solid"))
             continue
         out.append(PanelFaces(info, large.faces, large.thickness))
     return out, issues
+
+
+def _pieces(shape: Shape) -> int:
+    """How many separate solids (connected components) a meshed shape holds; 1 for a prism."""
+    if not isinstance(shape, Mesh):
+        return 1
+    from ..kernels.decompose import components
+
+    return len(components(shape.local, shape.faces))
 
 
 #: a computed building centre nearer than this (m) to an unmarked panel's plane leaves its
