@@ -99,8 +99,12 @@ def _sheet_on_a_half_ellipse(src: Path, out: Path) -> str:
     f = ifcopenshell.open(str(src))
     ctx = next(r.ContextOfItems for r in f.by_type("IfcShapeRepresentation") if r.RepresentationIdentifier == "Body")
     storey = f.by_type("IfcBuildingStorey")[0]
-    pt = lambda *c: f.createIfcCartesianPoint(c)  # noqa: E731
-    d = lambda *c: f.createIfcDirection(c)  # noqa: E731
+    def pt(*c):
+        return f.createIfcCartesianPoint(c)
+
+    def d(*c):
+        return f.createIfcDirection(c)
+
     ellipse = f.createIfcEllipse(f.createIfcAxis2Placement2D(pt(0.0, 0.0), d(1.0, 0.0)), 50.0, 25.0)
     curve = f.createIfcTrimmedCurve(ellipse, (f.create_entity("IfcParameterValue", 0.0),),
                                     (f.create_entity("IfcParameterValue", 180.0),), True, "PARAMETER")

@@ -218,8 +218,7 @@ def mesh_elements(
 
     log_of = ifcopenshell.get_log if hasattr(ifcopenshell, "get_log") else None
     records, log, given_up = watched(work, products, lambda p: p.GlobalId, timeout, log_of)
-    done = 0
-    for guid, (key, v, fc, m) in records:
+    for done, (guid, (key, v, fc, m)) in enumerate(records, 1):
         if v is not None and key not in cache:
             cache[key] = (v, fc, mesh_key(v, fc))
         v, fc, content = cache[key]
@@ -229,7 +228,6 @@ def mesh_elements(
             except Exception:
                 placement = m
             meshes[guid] = Mesh(content, v, fc, m, placement)
-        done += 1
         if progress is not None:
             progress(done)
     for e in elements:

@@ -94,17 +94,17 @@ def _dangling(path: Path, log: str, before: str) -> tuple[tuple[str, str], ...]:
     """A ``dangling-reference`` warning when the parser found references to entities the
     file does not hold (a truncated or hand-edited file): the elements using them may lose
     their geometry, and their warnings then say only that the kernel made nothing."""
-    text = log[len(before):] if log.startswith(before) else log
+    text = log.removeprefix(before)  # (the log empties when read: then all of it is new)
     found = _DANGLING.findall(text)
     if not found:
         return ()
     missing = sorted({int(m) for m, _ in found})
     users = sorted({int(u) for _, u in found})
     more = f" and {len(missing) - 3} more" if len(missing) > 3 else ""
-    return (("dangling-reference",
-             f"{path}: {len(found)} reference{'s' if len(found) > 1 else ''} to entities the file does not hold "
-             f"(#{', #'.join(map(str, missing[:3]))}{more}, used by #{users[0]}"
-             f"{' and others' if len(users) > 1 else ''}): elements using them may have no geometry"),)
+    message = (f"{path}: {len(found)} reference{'s' if len(found) > 1 else ''} to entities the file does not hold "
+               f"(#{', #'.join(map(str, missing[:3]))}{more}, used by #{users[0]}"
+               f"{' and others' if len(users) > 1 else ''}): elements using them may have no geometry")
+    return (("dangling-reference", message),)
 
 
 def _length_unit_scale(f: ifcopenshell.file) -> tuple[float, str | None]:

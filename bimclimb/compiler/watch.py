@@ -26,6 +26,7 @@ import signal
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
+
 def watched(
     work: Callable[[Sequence[Any], bool], Iterable[tuple[str, Any]]],
     items: Sequence[Any],
@@ -76,7 +77,8 @@ def watched(
 
 
 def _gained(now: str, before: str) -> str:
-    return now[len(before):] if now.startswith(before) else now
+    """What a log gained since ``before`` (ifcopenshell's empties when read: then all of it)."""
+    return now.removeprefix(before)
 
 
 def _child(work, items, name, single: bool, fallback: bool, timeout: float, log):
@@ -104,7 +106,7 @@ def _child(work, items, name, single: bool, fallback: bool, timeout: float, log)
                 writer.send(("log", _gained(log() if log else "", before)))
             writer.send(("end", None))
             status = 0
-        except BaseException:  # noqa: BLE001 - the parent sees the pipe close
+        except BaseException:  # noqa: BLE001, S110 - the parent sees the pipe close
             pass
         finally:
             os._exit(status)
