@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -391,8 +392,6 @@ def _kalibr_camera(path: Path, data: dict) -> Camera | None:
     ... each with ``camera_model``, ``intrinsics: [fu, fv, pu, pv]``, ``distortion_model``,
     ``distortion_coeffs``, ``resolution: [w, h]``; or one such camera at the top level): its
     first camera, or None when ``data`` is not one."""
-    import re
-
     cams = sorted((k for k, v in data.items() if re.fullmatch(r"cam\d+", str(k)) and isinstance(v, dict)),
                   key=lambda k: int(str(k)[3:]))
     if cams:
@@ -424,8 +423,8 @@ def _kalibr_camera(path: Path, data: dict) -> Camera | None:
     size = _flat_matrix(path, res, where + "resolution").ravel() if res is not None else np.zeros(0)
     if size.size != 2:
         raise InputError(f"{path}: key {where}resolution missing or not [width, height]")
-    width = _pos_int(path, {"width": size[0].item()}, "width")
-    height = _pos_int(path, {"height": size[1].item()}, "height")
+    width = _pos_int(path, {f"{where}resolution[0]": size[0].item()}, f"{where}resolution[0]")
+    height = _pos_int(path, {f"{where}resolution[1]": size[1].item()}, f"{where}resolution[1]")
     K = np.array([[fu, 0.0, pu], [0.0, fv, pv], [0.0, 0.0, 1.0]])
     return _make_camera(path, K, dist if dist.size else np.zeros(4), width, height, _KALIBR_MODELS[name])
 

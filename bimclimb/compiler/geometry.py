@@ -202,7 +202,7 @@ def mesh_elements(
     products = [model_file.by_id(e.step_id) for e in elements]
     by_guid = {p.GlobalId: p for p in products}
     placements = PlacementResolver(unit_scale)
-    cache: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    cache: dict[str, tuple[np.ndarray, np.ndarray, str]] = {}  # geometry key: (vertices, faces, mesh_key)
     if jobs > 1:
         from .parallel import mesh_elements as mesh_parallel
 

@@ -125,7 +125,6 @@ def obstacle_shapes(
 
 def _obstacle_shapes(model_file, elements, unit_scale, fast_path, settings, kernel):
     """:func:`obstacle_shapes`'s ``(GlobalId, (shape, issue or None))``, element by element."""
-
     from .geometry import KERNEL, Mesh, _has_area, mesh_key, settings as kernel_settings
 
     s = settings or kernel_settings()

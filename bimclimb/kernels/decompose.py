@@ -68,8 +68,7 @@ class _Piecewise:
         n, self.off = planes[:, :3], -planes[:, 3]
         self.nuv = n @ self.basis.T
         self.nt = n @ self.axis
-        edges = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
-        edges = np.unique(np.sort(edges, axis=1), axis=0)
+        edges = mesh_edges(F)
         self.e0 = self.uv[edges[:, 0]]
         self.e1 = self.uv[edges[:, 1]]
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .polygon import convex_hull_2d
+from .polygon import convex_hull_2d, cross_rows, row_norms
 
 #: sides of the polygon circumscribing a circle profile (area 1.3 % above the circle's)
 CIRCLE_SIDES = 16
@@ -373,8 +373,6 @@ def cylinder_hulls_batch(p0: np.ndarray, p1: np.ndarray, radius: np.ndarray, sid
     swap = (qb[:, 2] < qa[:, 2]) | ((qb[:, 2] == qa[:, 2]) & ((qb[:, 1] < qa[:, 1]) | (
         (qb[:, 1] == qa[:, 1]) & (qb[:, 0] < qa[:, 0]))))
     a[swap], b[swap] = b[swap], a[swap].copy()
-    from .polygon import cross_rows, row_norms
-
     d = b - a
     L = row_norms(d)
     n = d / np.where(L > 0, L, 1.0)[:, None]

@@ -413,8 +413,7 @@ def convex_hull_2d(P: np.ndarray) -> np.ndarray:
     if not isinstance(hull, shapely.Polygon) or hull.area <= 0:
         raise ValueError("no convex hull: the points span no area")
     ring = np.asarray(hull.exterior.coords, dtype=float)[:-1]
-    x, y = ring[:, 0], ring[:, 1]
-    if float(x @ np.roll(y, -1) - y @ np.roll(x, -1)) < 0:
+    if _signed_area2(ring) < 0:
         ring = ring[::-1]
     start = int(np.lexsort((ring[:, 0], ring[:, 1]))[0])
     return np.roll(ring, -start, axis=0)
